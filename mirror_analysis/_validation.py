@@ -1,0 +1,57 @@
+"""Input checks shared by every public entry point: one place, one wording."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+
+def as_float_array(
+    value: object, name: str, *, shape: tuple[int | None, ...] | None = None
+) -> np.ndarray:
+    """Return ``value`` as a float64 array, refusing wrong shapes and non-finite entries.
+
+    Parameters
+    ----------
+    value
+        Anything ``np.asarray`` accepts.
+    name
+        The argument's name, used in the error message.
+    shape
+        Expected shape; ``None`` entries match any length.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric, got {value!r:.80}") from exc
+    if shape is not None:
+        ok = arr.ndim == len(shape) and all(
+            want is None or got == want for got, want in zip(arr.shape, shape, strict=True)
+        )
+        if not ok:
+            want_txt = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
+            raise ValueError(f"{name} must have shape {want_txt}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(
+            f"{name} contains a non-finite value ({arr[tuple(bad)]!r} at index {tuple(bad)})"
+        )
+    return arr
+
+
+def check_positive(value: float, name: str, *, allow_zero: bool = False) -> float:
+    """Refuse NaN, infinities and values <= 0 (or < 0 with ``allow_zero``)."""
+    v = float(value)
+    if not np.isfinite(v) or (v < 0 if allow_zero else v <= 0):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
+    return v
+
+
+def check_choice(value: object, name: str, choices: Iterable[str]) -> str:
+    """Refuse a string that is not one of ``choices``, listing the valid ones."""
+    options = tuple(choices)
+    if not isinstance(value, str) or value not in options:
+        raise ValueError(f"unknown {name} {value!r}; expected one of {options}")
+    return value

@@ -1,0 +1,280 @@
+"""The HM area: a Helmholtz machine trained by wake-sleep (paper section 2.2).
+
+The public one-step methods (:meth:`HMArea.transfer`, :meth:`HMArea.infer`,
+:meth:`HMArea.reconstruct`, :meth:`HMArea.wake_step`, :meth:`HMArea.sleep_code`,
+:meth:`HMArea.sleep_step`) are the definition of the algorithm; :meth:`HMArea.fit` runs
+them sample by sample (``engine='numpy'``) or runs a compiled loop of the same equations
+(``engine='numba'``, :mod:`mirror_analysis.kernels`), tested equal to them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validation import as_float_array, check_choice, check_positive
+from .config import ENGINES, HMConfig
+from .kernels import hm_train_chunk
+from .progress import run_chunks
+
+
+def _seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
+    if isinstance(seed, np.random.SeedSequence):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer or SeedSequence, got {seed!r}")
+    return np.random.SeedSequence(int(seed))
+
+
+def sleep_code_indices(
+    rng: np.random.Generator, n: int, n_rows: int, n_cols: int, n_draws: int, sigma: float
+) -> np.ndarray:
+    """Draw ``n`` binary topographic random codes as padded unit-index arrays.
+
+    Each code: one blob centre uniform on the sheet, then ``n_draws`` points from a 2-D
+    Gaussian of width ``sigma`` (units) around it, rounded to the nearest unit; points off
+    the sheet are dropped (no wrap-around) and repeated units count once.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``int32`` array of shape ``(n, n_draws)``: the distinct ON units of each code in
+        ascending order, padded with -1.
+    """
+    centres = rng.uniform(-0.5, np.array([n_rows, n_cols]) - 0.5, size=(n, 1, 2))
+    points = np.rint(centres + sigma * rng.standard_normal((n, n_draws, 2))).astype(np.int64)
+    rows, cols = points[..., 0], points[..., 1]
+    inside = (rows >= 0) & (rows < n_rows) & (cols >= 0) & (cols < n_cols)
+    units = np.where(inside, rows * n_cols + cols, n_rows * n_cols)
+    units.sort(axis=1)
+    repeated = np.zeros_like(inside)
+    repeated[:, 1:] = units[:, 1:] == units[:, :-1]
+    units = np.where(repeated | (units == n_rows * n_cols), n_rows * n_cols, units)
+    units.sort(axis=1)
+    return np.where(units == n_rows * n_cols, -1, units).astype(np.int32)
+
+
+class HMArea:
+    """The HM area ("F5"): ``n_rows x n_cols`` hidden units over ``n_inputs`` inputs.
+
+    Parameters
+    ----------
+    n_inputs
+        Size of the input ``z`` (vision + motor: 100 in the paper).
+    config
+        Sizes and rates (paper defaults).
+    seed
+        Seed of the area's random generators: the initial weights and, separately, the
+        sleep codes of :meth:`fit`.
+    dtype
+        Precision of the weights and of every computation on them.
+
+    Attributes
+    ----------
+    W_bu : numpy.ndarray
+        Bottom-up (recognition) weights, ``(n_hidden, n_inputs)``.
+    W_td : numpy.ndarray
+        Top-down (generative) weights, ``(n_inputs, n_hidden)``.
+    n_samples_seen_ : int
+        Wake-sleep steps done by :meth:`fit` so far.
+    reconstruction_error_ : numpy.ndarray
+        Mean squared reconstruction error ``|z - W_td r|^2`` per chunk of the last fit.
+    """
+
+    def __init__(
+        self,
+        n_inputs: int = 100,
+        config: HMConfig | None = None,
+        *,
+        seed: int | np.random.SeedSequence = 0,
+        dtype: str = "float32",
+    ) -> None:
+        if isinstance(n_inputs, bool) or not isinstance(n_inputs, (int, np.integer)):
+            raise ValueError(f"n_inputs must be a positive integer, got {n_inputs!r}")
+        if n_inputs < 1:
+            raise ValueError(f"n_inputs must be a positive integer, got {n_inputs!r}")
+        self.n_inputs = int(n_inputs)
+        self.config = config if config is not None else HMConfig()
+        self.dtype = np.dtype(check_choice(dtype, "dtype", ("float32", "float64")))
+        init_seq, sleep_seq = _seed_sequence(seed).spawn(2)
+        self._sleep_seed = sleep_seq
+        init = np.random.default_rng(init_seq)
+        c = self.config
+        shape_bu = (c.n_units, self.n_inputs)
+        self.W_bu = np.maximum(init.uniform(-c.init_scale, c.init_scale, shape_bu), 0.0).astype(
+            self.dtype
+        )
+        self.W_td = np.maximum(
+            init.uniform(-c.init_scale, c.init_scale, shape_bu[::-1]), 0.0
+        ).astype(self.dtype)
+        self.n_samples_seen_ = 0
+        self.reconstruction_error_ = np.zeros(0)
+
+    # -- sizes ---------------------------------------------------------------------------
+    @property
+    def n_hidden(self) -> int:
+        return self.config.n_units
+
+    @property
+    def grid_shape(self) -> tuple[int, int]:
+        return (self.config.n_rows, self.config.n_cols)
+
+    # -- the equations, one sample at a time ---------------------------------------------
+    def transfer(self, x: np.ndarray) -> np.ndarray:
+        """f(x) = exp(beta x) / (exp(beta x) + n), computed as 1 / (1 + n exp(-beta x))."""
+        x = np.asarray(x, dtype=self.dtype)
+        c = self.config
+        with np.errstate(over="ignore"):
+            return (1.0 / (1.0 + self.dtype.type(c.n_sparse) * np.exp(-c.beta * x))).astype(
+                self.dtype
+            )
+
+    def _z(self, z: object, name: str = "z") -> np.ndarray:
+        return as_float_array(z, name, shape=(self.n_inputs,)).astype(self.dtype)
+
+    def infer(self, z: np.ndarray) -> np.ndarray:
+        """Recognition: r = f(W_bu z) for one input ``(n_inputs,)`` or a batch ``(n, n_inputs)``."""
+        z = as_float_array(z, "z")
+        if z.shape[-1] != self.n_inputs or z.ndim > 2:
+            raise ValueError(f"z must have shape ({self.n_inputs},) or (n, {self.n_inputs}), got {z.shape}")
+        return self.transfer(z.astype(self.dtype) @ self.W_bu.T)
+
+    def reconstruct(self, r: np.ndarray) -> np.ndarray:
+        """Generation: z~ = W_td r (linear), for ``(n_hidden,)`` or ``(n, n_hidden)``."""
+        r = as_float_array(r, "r")
+        if r.shape[-1] != self.n_hidden or r.ndim > 2:
+            raise ValueError(f"r must have shape ({self.n_hidden},) or (n, {self.n_hidden}), got {r.shape}")
+        return r.astype(self.dtype) @ self.W_td.T
+
+    def wake_step(self, z: np.ndarray, eta: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """One wake phase (Eq. 1): train ``W_td`` to reconstruct ``z`` from r = f(W_bu z).
+
+        ``dW_td[i, j] = eta * (r_j (z_i - z~_i) - decay * W_td[i, j])``, then rectification
+        to non-negative weights. ``eta`` defaults to the configured rate (5x that on a
+        direction change is the caller's choice: see :meth:`fit`).
+
+        Returns
+        -------
+        (r, z_tilde)
+            The hidden code and the reconstruction before the update.
+        """
+        z = self._z(z)
+        eta = self.config.eta if eta is None else check_positive(eta, "eta", allow_zero=True)
+        r = self.transfer(self.W_bu @ z)
+        z_tilde = self.W_td @ r
+        t = self.dtype.type
+        delta = t(eta) * (np.outer(z - z_tilde, r) - t(self.config.decay) * self.W_td)
+        np.maximum(self.W_td + delta, 0, out=self.W_td)
+        return r, z_tilde
+
+    def sleep_code(self, rng: np.random.Generator) -> np.ndarray:
+        """A binary topographic random code r^s (DESIGN.md section 5), ``(n_hidden,)``."""
+        c = self.config
+        idx = sleep_code_indices(rng, 1, c.n_rows, c.n_cols, c.n_sleep_draws, c.sleep_sigma)[0]
+        return self._dense_sleep_code(idx)
+
+    def _dense_sleep_code(self, idx: np.ndarray) -> np.ndarray:
+        r_s = np.zeros(self.n_hidden, dtype=self.dtype)
+        r_s[idx[idx >= 0]] = self.config.sleep_value
+        return r_s
+
+    def sleep_step(self, r_s: np.ndarray, epsilon: float | None = None) -> np.ndarray:
+        """One sleep phase (Eq. 2): train ``W_bu`` to recognise the dream ``z^s = W_td r^s``.
+
+        ``dW_bu[j, i] = eps * ((r^s_j - r~^s_j) z^s_i - decay * W_bu[j, i])`` with
+        r~^s = f(W_bu z^s), then rectification. Returns r~^s (before the update).
+        """
+        r_s = as_float_array(r_s, "r_s", shape=(self.n_hidden,)).astype(self.dtype)
+        eps = (
+            self.config.epsilon
+            if epsilon is None
+            else check_positive(epsilon, "epsilon", allow_zero=True)
+        )
+        z_s = self.W_td @ r_s
+        r_tilde = self.transfer(self.W_bu @ z_s)
+        t = self.dtype.type
+        delta = t(eps) * (np.outer(r_s - r_tilde, z_s) - t(self.config.decay) * self.W_bu)
+        np.maximum(self.W_bu + delta, 0, out=self.W_bu)
+        return r_tilde
+
+    # -- training ------------------------------------------------------------------------
+    def fit(
+        self,
+        Z: np.ndarray,
+        lr_scale: np.ndarray | None = None,
+        *,
+        n_samples: int | None = None,
+        engine: str = "numba",
+        chunk_size: int = 4096,
+        progress: bool = True,
+    ) -> HMArea:
+        """Train by wake-sleep: per sample a wake phase on ``z`` then a sleep phase.
+
+        Parameters
+        ----------
+        Z
+            Training inputs ``(n, n_inputs)``, taken in order (cycling if ``n_samples > n``).
+        lr_scale
+            Per-sample multiplier of the wake rate eta, ``(n,)``, e.g. 5 where the teacher
+            changes its motor command (``HMConfig.direction_change_boost``). Default 1.
+        n_samples
+            Number of wake-sleep steps; default ``len(Z)``.
+        engine
+            ``'numba'`` (compiled loop) or ``'numpy'`` (the one-step methods).
+        chunk_size
+            Samples per chunk: sleep codes are drawn per chunk, so both engines consume
+            the generator identically.
+        progress
+            Show a progress bar.
+        """
+        Z = as_float_array(Z, "Z", shape=(None, self.n_inputs)).astype(self.dtype)
+        n = len(Z)
+        if n == 0:
+            raise ValueError("Z has no samples")
+        if lr_scale is None:
+            scale = np.ones(n, dtype=self.dtype)
+        else:
+            scale = as_float_array(lr_scale, "lr_scale", shape=(n,)).astype(self.dtype)
+            if np.any(scale < 0):
+                raise ValueError(f"lr_scale must be >= 0, got minimum {scale.min()!r}")
+        total = n if n_samples is None else int(n_samples)
+        if total < 1:
+            raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
+        check_choice(engine, "engine", ENGINES)
+        rng = np.random.default_rng(self._sleep_seed.spawn(1)[0])
+        errors = run_chunks(
+            total, chunk_size, progress, "HM area (wake-sleep)",
+            lambda start, stop: self._train_chunk(Z, scale, start, stop, rng, engine),
+        )
+        self.n_samples_seen_ += total
+        self.reconstruction_error_ = errors
+        return self
+
+    def _train_chunk(
+        self,
+        Z: np.ndarray,
+        scale: np.ndarray,
+        start: int,
+        stop: int,
+        rng: np.random.Generator,
+        engine: str,
+    ) -> float:
+        c = self.config
+        idx = np.arange(start, stop) % len(Z)
+        codes = sleep_code_indices(
+            rng, stop - start, c.n_rows, c.n_cols, c.n_sleep_draws, c.sleep_sigma
+        )
+        if engine == "numba":
+            err = np.empty(stop - start, dtype=np.float64)
+            hm_train_chunk(
+                self.W_bu, self.W_td, Z, idx, scale, codes, c.sleep_value, c.beta,
+                c.n_sparse, c.eta, c.epsilon, c.decay, err,
+            )
+            return float(err.mean())
+        total = 0.0
+        for k, t in enumerate(idx):
+            z = Z[t]
+            _, z_tilde = self.wake_step(z, eta=c.eta * float(scale[t]))
+            total += float(np.sum((z - z_tilde).astype(np.float64) ** 2))
+            self.sleep_step(self._dense_sleep_code(codes[k]))
+        return total / len(idx)
+

@@ -1,0 +1,174 @@
+"""Compiled (numba) training loops: the same equations as the public one-step methods.
+
+:class:`~mirror_analysis.hm.HMArea` and :class:`~mirror_analysis.som.SOMArea` define the
+algorithm one sample at a time in numpy; the loops here run exactly those equations, in the
+weights' precision, over a chunk of samples without returning to Python. They are tested
+equal to the one-step methods (``tests/test_kernels.py``). Each weight row is computed by a
+single thread, so results do not depend on the number of threads.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+
+import numba
+import numpy as np
+
+
+@functools.cache
+def _hm_kernel(dtype: str) -> Callable[..., None]:
+    ZERO = np.dtype(dtype).type(0.0)
+    ONE = np.dtype(dtype).type(1.0)
+
+    @numba.njit(fastmath=True, boundscheck=False, nogil=True)
+    def kernel(W_bu, W_td, Z, idx, scale, codes, sv, beta, n_sparse, eta, eps, decay, err):
+        n_h, n_in = W_bu.shape
+        r = np.empty(n_h, W_bu.dtype)
+        r_s = np.zeros(n_h, W_bu.dtype)
+        e = np.empty(n_in, W_bu.dtype)
+        z_s = np.empty(n_in, W_bu.dtype)
+        for t in range(idx.shape[0]):
+            z = Z[idx[t]]
+            # wake: r = f(W_bu z); z~ = W_td r; Eq. 1 with decay, then rectification
+            for j in range(n_h):
+                s = ZERO
+                for i in range(n_in):
+                    s += W_bu[j, i] * z[i]
+                r[j] = ONE / (ONE + n_sparse * np.exp(-beta * s))
+            total = 0.0
+            for i in range(n_in):
+                s = ZERO
+                for j in range(n_h):
+                    s += W_td[i, j] * r[j]
+                e[i] = z[i] - s
+                total += float(e[i]) * float(e[i])
+            err[t] = total
+            rate = eta * scale[idx[t]]
+            for i in range(n_in):
+                ei = e[i]
+                for j in range(n_h):
+                    w = W_td[i, j]
+                    w = w + rate * (ei * r[j] - decay * w)
+                    W_td[i, j] = w if w > ZERO else ZERO
+            # sleep: z^s = W_td r^s; r~^s = f(W_bu z^s); Eq. 2 with decay, then rectification
+            for k in range(codes.shape[1]):
+                u = codes[t, k]
+                if u >= 0:
+                    r_s[u] = sv
+            for i in range(n_in):
+                s = ZERO
+                for j in range(n_h):
+                    s += W_td[i, j] * r_s[j]
+                z_s[i] = s
+            for j in range(n_h):
+                s = ZERO
+                for i in range(n_in):
+                    s += W_bu[j, i] * z_s[i]
+                d = r_s[j] - ONE / (ONE + n_sparse * np.exp(-beta * s))
+                for i in range(n_in):
+                    w = W_bu[j, i]
+                    w = w + eps * (d * z_s[i] - decay * w)
+                    W_bu[j, i] = w if w > ZERO else ZERO
+            for k in range(codes.shape[1]):
+                u = codes[t, k]
+                if u >= 0:
+                    r_s[u] = ZERO
+
+    return kernel
+
+
+def hm_train_chunk(
+    W_bu: np.ndarray,
+    W_td: np.ndarray,
+    Z: np.ndarray,
+    idx: np.ndarray,
+    scale: np.ndarray,
+    codes: np.ndarray,
+    sleep_value: float,
+    beta: float,
+    n_sparse: float,
+    eta: float,
+    epsilon: float,
+    decay: float,
+    err: np.ndarray,
+) -> None:
+    """Wake-sleep over ``Z[idx]`` in place on ``W_bu`` and ``W_td``; ``err[t] = |z - z~|^2``.
+
+    ``scale`` is indexed like ``Z`` (per-sample wake-rate multiplier); ``codes`` holds the
+    sleep codes as padded unit indices (:func:`mirror_analysis.hm.sleep_code_indices`).
+    """
+    t = W_bu.dtype.type
+    _hm_kernel(W_bu.dtype.name)(
+        W_bu, W_td, Z, idx.astype(np.int64), scale, codes, t(sleep_value), t(beta),
+        t(n_sparse), t(eta), t(epsilon), t(decay), err,
+    )
+
+
+@numba.njit(fastmath=True, boundscheck=False, nogil=True, parallel=True)
+def _distances(W, x, out):
+    n, m = W.shape
+    for k in numba.prange(n):
+        s = out[k] - out[k]
+        for j in range(m):
+            d = W[k, j] - x[j]
+            s += d * d
+        out[k] = s
+
+
+@numba.njit(fastmath=True, boundscheck=False, nogil=True)
+def _som_kernel(W, I, idx, sigmas, alpha, n_cols, log_cutoff, winners):
+    n, m = W.shape
+    n_rows = n // n_cols
+    d = np.empty(n, W.dtype)
+    for t in range(idx.shape[0]):
+        x = I[idx[t]]
+        _distances(W, x, d)
+        best = 0
+        for k in range(1, n):
+            if d[k] < d[best]:
+                best = k
+        winners[t] = best
+        br = best // n_cols
+        bc = best % n_cols
+        two_s2 = 2.0 * sigmas[t] * sigmas[t]
+        # T >= cutoff  <=>  squared grid distance <= 2 sigma^2 ln(1 / cutoff)
+        if log_cutoff > 0.0:
+            reach = int(np.sqrt(two_s2 * log_cutoff))
+        else:
+            reach = n_rows + n_cols
+        r0 = max(0, br - reach)
+        r1 = min(n_rows - 1, br + reach)
+        c0 = max(0, bc - reach)
+        c1 = min(n_cols - 1, bc + reach)
+        for row in range(r0, r1 + 1):
+            for col in range(c0, c1 + 1):
+                dist2 = (row - br) ** 2 + (col - bc) ** 2
+                if log_cutoff > 0.0 and dist2 > two_s2 * log_cutoff:
+                    continue
+                k = row * n_cols + col
+                h = W.dtype.type(alpha * np.exp(-dist2 / two_s2))
+                for j in range(m):
+                    W[k, j] += h * (x[j] - W[k, j])
+
+
+def som_train_chunk(
+    W: np.ndarray,
+    I: np.ndarray,
+    idx: np.ndarray,
+    sigmas: np.ndarray,
+    alpha: float,
+    n_cols: int,
+    cutoff: float,
+    winners: np.ndarray,
+) -> None:
+    """Kohonen updates over ``I[idx]`` in place on ``W``, one sigma per sample.
+
+    Units whose neighbourhood value falls below ``cutoff`` are not updated (0: all units).
+    ``winners[t]`` receives each sample's winning unit.
+    """
+    log_cutoff = float(-np.log(cutoff)) if cutoff > 0 else 0.0
+    _som_kernel(
+        W, I, idx.astype(np.int64), sigmas.astype(np.float64), float(alpha), int(n_cols),
+        log_cutoff, winners,
+    )

@@ -1,0 +1,95 @@
+"""Model files: ``.npz`` arrays plus JSON metadata with a schema version; never pickles.
+
+The metadata travels inside the archive as a UTF-8 JSON member (``metadata``), so a model is
+one file that cannot lose its description. Files are written atomically (a temporary file in
+the same folder, then a rename) and read with ``allow_pickle=False``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCHEMA_VERSION = 1
+_META_KEY = "metadata"
+
+
+class ModelFileError(ValueError):
+    """A file that is not a readable model of this package (foreign, corrupted, too new)."""
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], write: Any) -> Path:
+    """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def write_model_file(
+    path: str | os.PathLike[str], arrays: dict[str, np.ndarray], metadata: dict[str, Any]
+) -> Path:
+    """Write ``arrays`` and ``metadata`` (plus format and schema version) atomically."""
+    if _META_KEY in arrays:
+        raise ValueError(f"array name {_META_KEY!r} is reserved for the metadata")
+    meta = {"schema_version": SCHEMA_VERSION, **metadata}
+    blob = np.frombuffer(json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
+    return atomic_write_bytes(path, lambda fh: np.savez(fh, **{_META_KEY: blob}, **arrays))
+
+
+def read_model_file(
+    path: str | os.PathLike[str], expected_format: str
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a model file, refusing foreign, truncated, corrupted or newer-schema files.
+
+    Returns
+    -------
+    (arrays, metadata)
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"no model file at {p}")
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            if _META_KEY not in data.files:
+                raise ModelFileError(
+                    f"{p} is not a mirror-analysis model file: it has no {_META_KEY!r} member "
+                    f"(members: {sorted(data.files)[:8]})"
+                )
+            meta = json.loads(data[_META_KEY].tobytes().decode("utf-8"))
+            arrays = {k: data[k] for k in data.files if k != _META_KEY}
+    except ModelFileError:
+        raise
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError, KeyError) as exc:
+        raise ModelFileError(
+            f"{p} cannot be read as a mirror-analysis model file (truncated, corrupted or "
+            f"not an .npz archive): {exc}"
+        ) from exc
+    if not isinstance(meta, dict) or meta.get("format") != expected_format:
+        found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
+        raise ModelFileError(f"{p} holds format {found!r}, expected {expected_format!r}")
+    version = meta.get("schema_version")
+    if not isinstance(version, int) or version < 1:
+        raise ModelFileError(f"{p} has an invalid schema version {version!r}")
+    if version > SCHEMA_VERSION:
+        raise ModelFileError(
+            f"{p} was written with schema version {version} (package "
+            f"{meta.get('package_version', '?')}); this version reads schema <= "
+            f"{SCHEMA_VERSION}: upgrade mirror-analysis"
+        )
+    return arrays, meta

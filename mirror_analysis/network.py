@@ -1,0 +1,303 @@
+"""The hierarchy: HM area (vision + motor) under the SOM area (language + HM activation).
+
+Training (paper 2.2-2.4): the HM area first, by wake-sleep on ``z = [vision, motor]``; then
+the SOM area on ``i = [language, r]`` with ``r`` the trained HM's response to the same ``z``.
+Tests (DESIGN.md section 7):
+
+- :meth:`MirrorNetwork.recognise` (language omitted): ``r = f(W_bu [vision, motor])``; the
+  SOM winner of ``[0, r]``; the winner's language weights (the formal top-down weights);
+  the nearest word.
+- :meth:`MirrorNetwork.perform` (motor omitted): step 1, ``r1 = f(W_bu [vision, 0])``; the
+  SOM winner of ``[word, r1]``; step 2, ``r2`` = the winner's HM weights; the motor rows of
+  ``W_td r2``; the most active motor unit.
+
+Both return every intermediate activation, batch-first, for the probing toolkit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import __version__
+from ._validation import as_float_array
+from .config import NetworkConfig
+from .encoding import ACTIONS, WORDS, decode_motor, encode_motor, encode_vision, encode_word
+from .encoding import word_distances
+from .hm import HMArea
+from .layout import InputLayout
+from .modelfile import ModelFileError, read_model_file, write_model_file
+from .som import SOMArea
+
+MODEL_FORMAT = "mirror-analysis/MirrorNetwork"
+DEMONSTRATION_COLUMNS = ("vision_x", "vision_y", "vision_phi", "action", "behaviour")
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class TrainingCodes:
+    """Encoded training streams: one row per control step."""
+
+    vision: np.ndarray
+    motor: np.ndarray
+    language: np.ndarray
+    lr_scale: np.ndarray
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """Every activation of a recognition pass (batch-first; 1-D input gives 1-D fields).
+
+    Fields: ``hm_r`` HM activation; ``som_distance`` distance of every SOM unit;
+    ``som_winner``; ``language`` the winner's language weights; ``word_distance`` distance
+    of that to each of ``WORDS``; ``word`` the recognised word.
+    """
+
+    hm_r: np.ndarray
+    som_distance: np.ndarray
+    som_winner: np.ndarray
+    language: np.ndarray
+    word_distance: np.ndarray
+    word: np.ndarray
+
+
+@dataclass(frozen=True)
+class Performance:
+    """Every activation of a performance pass (batch-first; 1-D input gives 1-D fields).
+
+    Fields: ``hm_r1`` step-1 HM activation from vision alone; ``som_distance``;
+    ``som_winner``; ``hm_r2`` step-2 HM activation (the winner's HM weights);
+    ``reconstruction`` ``W_td r2`` over all of ``z``; ``motor`` its motor rows; ``action``
+    the most active motor unit.
+    """
+
+    hm_r1: np.ndarray
+    som_distance: np.ndarray
+    som_winner: np.ndarray
+    hm_r2: np.ndarray
+    reconstruction: np.ndarray
+    motor: np.ndarray
+    action: np.ndarray
+
+
+def _finish(cls: type, single: bool, **values: np.ndarray):  # noqa: ANN202
+    out = {}
+    for f in fields(cls):
+        v = np.asarray(values[f.name])
+        out[f.name] = _readonly(v[0].copy() if single else v)
+    return cls(**out)
+
+
+class MirrorNetwork:
+    """The HM/SOM hierarchy of the paper, configured by a :class:`NetworkConfig`.
+
+    Attributes
+    ----------
+    hm : HMArea
+        The HM area ("F5").
+    som : SOMArea
+        The SOM area ("F6").
+    layout : InputLayout
+        Named slices of ``z`` and ``i``.
+    is_fitted_ : bool
+        Whether :meth:`fit` has run (or a trained model was loaded).
+    """
+
+    def __init__(self, config: NetworkConfig | None = None) -> None:
+        self.config = config if config is not None else NetworkConfig()
+        if not isinstance(self.config, NetworkConfig):
+            raise ValueError(f"config must be a NetworkConfig, got {self.config!r}")
+        c = self.config
+        self.layout = InputLayout.from_config(c.codes, c.hm)
+        hm_seed, som_seed = np.random.SeedSequence(c.seed).spawn(2)
+        self.hm = HMArea(self.layout.n_z, c.hm, seed=hm_seed, dtype=c.training.dtype)
+        self.som = SOMArea(self.layout.n_i, c.som, seed=som_seed, dtype=c.training.dtype)
+        self.is_fitted_ = False
+
+    # -- data ----------------------------------------------------------------------------
+    def encode_demonstrations(self, data: pd.DataFrame) -> TrainingCodes:
+        """Encode a demonstration table (DESIGN.md section 2) into training codes.
+
+        Uses the vision-frame columns ``vision_x, vision_y, vision_phi``, ``action``,
+        ``behaviour`` (the word) and, if present, ``direction_change`` for the 5x boost.
+        """
+        if not isinstance(data, pd.DataFrame):
+            raise ValueError(f"demonstrations must be a pandas DataFrame, got {type(data)!r}")
+        missing = [col for col in DEMONSTRATION_COLUMNS if col not in data.columns]
+        if missing:
+            raise ValueError(
+                f"demonstration table lacks columns {missing}; it has {list(data.columns)}"
+            )
+        if len(data) == 0:
+            raise ValueError("demonstration table has no rows")
+        codes = self.config.codes
+        vision = encode_vision(
+            data["vision_x"].to_numpy(float),
+            data["vision_y"].to_numpy(float),
+            data["vision_phi"].to_numpy(float),
+            codes,
+        )
+        motor = encode_motor(list(data["action"]), codes)
+        language = encode_word(list(data["behaviour"]), codes)
+        if "direction_change" in data.columns:
+            change = data["direction_change"].to_numpy(bool)
+        else:
+            change = np.zeros(len(data), dtype=bool)
+        boost = self.config.hm.direction_change_boost
+        return TrainingCodes(vision, motor, language, np.where(change, boost, 1.0))
+
+    # -- training ------------------------------------------------------------------------
+    def fit(
+        self,
+        data: pd.DataFrame | TrainingCodes,
+        *,
+        progress: bool = True,
+    ) -> MirrorNetwork:
+        """Train the HM area, then the SOM area, on a demonstration table or codes.
+
+        The numbers of examples per layer are ``config.training.hm_samples`` and
+        ``som_samples``, taken in stream order and cycling when the data is shorter.
+        """
+        codes = data if isinstance(data, TrainingCodes) else self.encode_demonstrations(data)
+        lay = self.layout
+        vision = as_float_array(codes.vision, "vision", shape=(None, lay.n_vision))
+        n = len(vision)
+        motor = as_float_array(codes.motor, "motor", shape=(n, lay.n_motor))
+        language = as_float_array(codes.language, "language", shape=(n, lay.n_language))
+        lr_scale = as_float_array(codes.lr_scale, "lr_scale", shape=(n,))
+        if n == 0:
+            raise ValueError("no training samples")
+        t = self.config.training
+        Z = np.concatenate([vision, motor], axis=1).astype(self.hm.dtype)
+        self.hm.fit(
+            Z, lr_scale, n_samples=t.hm_samples, engine=t.engine, chunk_size=t.chunk_size,
+            progress=progress,
+        )
+        language = language.astype(self.som.dtype)
+
+        def som_inputs(steps: np.ndarray) -> np.ndarray:
+            rows = steps % n
+            return np.concatenate([language[rows], self.hm.infer(Z[rows])], axis=1)
+
+        self.som.fit_stream(
+            som_inputs, n_samples=t.som_samples, engine=t.engine, chunk_size=t.chunk_size,
+            progress=progress,
+        )
+        self.is_fitted_ = True
+        return self
+
+    # -- tests of the network ------------------------------------------------------------
+    def _vision(self, vision: object) -> tuple[np.ndarray, bool]:
+        v = as_float_array(vision, "vision")
+        if v.ndim not in (1, 2) or v.shape[-1] != self.layout.n_vision:
+            raise ValueError(
+                f"vision must have shape ({self.layout.n_vision},) or "
+                f"(n, {self.layout.n_vision}), got {v.shape}"
+            )
+        return np.atleast_2d(v), v.ndim == 1
+
+    def _rows(self, value: object, name: str, width: int, n: int) -> np.ndarray:
+        a = np.atleast_2d(as_float_array(value, name))
+        if a.shape[-1] != width or a.ndim != 2 or len(a) not in (1, n):
+            raise ValueError(f"{name} must have shape ({width},) or ({n}, {width}), got {a.shape}")
+        return np.broadcast_to(a, (n, width))
+
+    def recognise(self, vision: np.ndarray, motor: np.ndarray | str) -> Recognition:
+        """Recognition with language omitted: which word does the network report?
+
+        ``vision`` is a code ``(96,)`` or ``(n, 96)``; ``motor`` a motor code (or action
+        name[s]) for the same rows.
+        """
+        v, single = self._vision(vision)
+        n = len(v)
+        if isinstance(motor, str) or (isinstance(motor, (list, tuple)) and motor and isinstance(motor[0], str)):
+            motor = encode_motor(motor, self.config.codes)  # type: ignore[arg-type]
+        m = self._rows(motor, "motor", self.layout.n_motor, n)
+        r = self.hm.infer(np.concatenate([v, m], axis=1))
+        i = np.concatenate([np.zeros((n, self.layout.n_language), dtype=r.dtype), r], axis=1)
+        dist = self.som.distances(i)
+        winner = np.argmin(dist, axis=1)
+        language = self.som.W[winner, self.layout.language]
+        wd = word_distances(language, self.config.codes)
+        word = np.asarray(WORDS, dtype=object)[np.argmin(wd, axis=1)]
+        return _finish(
+            Recognition, single, hm_r=r, som_distance=dist, som_winner=winner,
+            language=language, word_distance=wd, word=word,
+        )
+
+    def perform(self, vision: np.ndarray, word: str | list[str] | np.ndarray) -> Performance:
+        """Performance with motor omitted: which action does a word instruction produce?
+
+        ``vision`` is a code ``(96,)`` or ``(n, 96)``; ``word`` a word, a list of words or
+        a language code ``(80,)``/``(n, 80)`` (e.g. zeros for a no-language control).
+        """
+        v, single = self._vision(vision)
+        n = len(v)
+        if isinstance(word, str) or (isinstance(word, (list, tuple)) and word and isinstance(word[0], str)):
+            word = encode_word(word, self.config.codes)  # type: ignore[arg-type]
+        lang = self._rows(word, "language", self.layout.n_language, n)
+        z1 = np.concatenate([v, np.zeros((n, self.layout.n_motor))], axis=1)
+        r1 = self.hm.infer(z1)
+        dist = self.som.distances(np.concatenate([lang.astype(r1.dtype), r1], axis=1))
+        winner = np.argmin(dist, axis=1)
+        r2 = self.som.W[winner, self.layout.hidden]
+        recon = self.hm.reconstruct(r2)
+        motor = recon[:, self.layout.motor]
+        action = np.asarray(ACTIONS, dtype=object)[np.argmax(motor, axis=1)]
+        return _finish(
+            Performance, single, hm_r1=r1, som_distance=dist, som_winner=winner, hm_r2=r2,
+            reconstruction=recon, motor=motor, action=action,
+        )
+
+    def act(self, x: float, y: float, phi: float, word: str) -> str:
+        """The action for one vision-frame state and instruction (closed-loop helper)."""
+        return str(self.perform(encode_vision(x, y, phi, self.config.codes), word).action)
+
+    # -- model files ---------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        """Write weights and metadata to one ``.npz`` file, atomically."""
+        meta = {
+            "format": MODEL_FORMAT,
+            "package_version": __version__,
+            "config": self.config.to_dict(),
+            "config_hash": self.config.hash(),
+            "seed": self.config.seed,
+            "is_fitted": self.is_fitted_,
+            "hm_samples_seen": self.hm.n_samples_seen_,
+            "som_samples_seen": self.som.n_samples_seen_,
+        }
+        arrays = {"hm_W_bu": self.hm.W_bu, "hm_W_td": self.hm.W_td, "som_W": self.som.W}
+        return write_model_file(path, arrays, meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> MirrorNetwork:
+        """Read a model written by :meth:`save`; refuses foreign, corrupted or newer files."""
+        arrays, meta = read_model_file(path, MODEL_FORMAT)
+        try:
+            config = NetworkConfig.from_dict(meta["config"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(f"{path} has an invalid configuration: {exc}") from exc
+        net = cls(config)
+        for name, target in (("hm_W_bu", net.hm.W_bu), ("hm_W_td", net.hm.W_td), ("som_W", net.som.W)):
+            if name not in arrays:
+                raise ModelFileError(f"{path} lacks the array {name!r}")
+            arr = arrays[name]
+            if arr.shape != target.shape or arr.dtype != target.dtype:
+                raise ModelFileError(
+                    f"{path}: array {name!r} has shape {arr.shape} and dtype {arr.dtype}, but "
+                    f"its configuration needs {target.shape} {target.dtype}"
+                )
+            if not np.all(np.isfinite(arr)):
+                raise ModelFileError(f"{path}: array {name!r} holds non-finite weights")
+            target[...] = arr
+        net.is_fitted_ = bool(meta.get("is_fitted", False))
+        net.hm.n_samples_seen_ = int(meta.get("hm_samples_seen", 0))
+        net.som.n_samples_seen_ = int(meta.get("som_samples_seen", 0))
+        return net
