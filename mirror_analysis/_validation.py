@@ -30,7 +30,7 @@ def as_float_array(
             want is None or got == want for got, want in zip(arr.shape, shape, strict=True)
         )
         if not ok:
-            want_txt = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
+            want_txt = str(tuple("any" if s is None else s for s in shape)).replace("'", "")
             raise ValueError(f"{name} must have shape {want_txt}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]

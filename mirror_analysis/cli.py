@@ -42,8 +42,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     name, rest = args[0], args[1:]
     if name not in COMMANDS:
-        print(f"mirror-analysis: unknown command {name!r}; expected one of {tuple(COMMANDS)}",
-              file=sys.stderr)
+        print(
+            f"mirror-analysis: unknown command {name!r}; expected one of {tuple(COMMANDS)}",
+            file=sys.stderr,
+        )
         return 2
     module = importlib.import_module(COMMANDS[name][0])
     return int(module.main(rest) or 0)

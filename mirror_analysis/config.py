@@ -62,7 +62,14 @@ class CodeConfig:
     def __post_init__(self) -> None:
         for name in ("n_x", "n_y", "n_phi"):
             _check_int(getattr(self, name), name, minimum=2)
-        for name in ("sigma_x", "sigma_y", "sigma_phi", "vision_peak", "motor_value", "word_on_min"):
+        for name in (
+            "sigma_x",
+            "sigma_y",
+            "sigma_phi",
+            "vision_peak",
+            "motor_value",
+            "word_on_min",
+        ):
             check_positive(getattr(self, name), name)
         object.__setattr__(self, "x_range", _check_range(self.x_range, "x_range"))
         object.__setattr__(self, "y_range", _check_range(self.y_range, "y_range"))

@@ -97,10 +97,14 @@ def population_code(
 def decode_population(
     code: np.ndarray, low: float, high: float, *, circular: bool = False
 ) -> np.ndarray | float:
-    """The value a population code stands for: its population vector.
+    """The value a population code stands for.
 
-    Non-circular codes give the activation-weighted mean of the unit centres; circular
-    codes the angle of the activation-weighted sum of unit vectors.
+    Circular codes: the angle of the population vector (the activation-weighted sum of
+    the units' unit vectors). Non-circular codes: the vertex of the parabola through the
+    log activations of the peak unit and its two neighbours, which is exact for a
+    Gaussian hill even where the hill is cut by the end of the array (a plain population
+    vector is biased there); codes with non-positive values there fall back to the
+    activation-weighted mean of the unit centres.
     """
     a = as_float_array(code, "code")
     if a.ndim not in (1, 2):
@@ -118,7 +122,19 @@ def decode_population(
         out = np.where(out >= high, out - period, out)
     else:
         centres = np.linspace(low, high, n_units)
-        out = (a * centres).sum(axis=-1) / total
+        mean = (a * centres).sum(axis=-1) / total
+        mid = np.clip(np.argmax(a, axis=-1), 1, n_units - 2)
+        three = np.take_along_axis(
+            np.atleast_2d(a), np.atleast_1d(mid)[:, None] + np.array([-1, 0, 1]), axis=-1
+        )
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lg = np.log(three)
+            curvature = lg[:, 0] - 2 * lg[:, 1] + lg[:, 2]
+            shift = 0.5 * (lg[:, 0] - lg[:, 2]) / curvature
+        spacing = (high - low) / (n_units - 1)
+        vertex = low + (np.atleast_1d(mid) + shift) * spacing
+        ok = np.all(three > 0, axis=-1) & (curvature < 0) & np.isfinite(vertex)
+        out = np.where(ok, vertex, np.atleast_1d(mean)).reshape(np.shape(mean))
     return float(out) if np.ndim(out) == 0 else out
 
 
@@ -147,7 +163,12 @@ def encode_vision(
     px = population_code(xa, c.n_x, *c.x_range, sigma=c.sigma_x, peak=c.vision_peak)
     py = population_code(ya, c.n_y, *c.y_range, sigma=c.sigma_y, peak=c.vision_peak)
     pphi = population_code(
-        _wrap_angle(phia), c.n_phi, -np.pi, np.pi, sigma=c.sigma_phi, peak=c.vision_peak,
+        _wrap_angle(phia),
+        c.n_phi,
+        -np.pi,
+        np.pi,
+        sigma=c.sigma_phi,
+        peak=c.vision_peak,
         circular=True,
     )
     return np.concatenate([px, py, pphi], axis=-1)

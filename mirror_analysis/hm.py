@@ -135,14 +135,18 @@ class HMArea:
         """Recognition: r = f(W_bu z) for one input ``(n_inputs,)`` or a batch ``(n, n_inputs)``."""
         z = as_float_array(z, "z")
         if z.shape[-1] != self.n_inputs or z.ndim > 2:
-            raise ValueError(f"z must have shape ({self.n_inputs},) or (n, {self.n_inputs}), got {z.shape}")
+            raise ValueError(
+                f"z must have shape ({self.n_inputs},) or (n, {self.n_inputs}), got {z.shape}"
+            )
         return self.transfer(z.astype(self.dtype) @ self.W_bu.T)
 
     def reconstruct(self, r: np.ndarray) -> np.ndarray:
         """Generation: z~ = W_td r (linear), for ``(n_hidden,)`` or ``(n, n_hidden)``."""
         r = as_float_array(r, "r")
         if r.shape[-1] != self.n_hidden or r.ndim > 2:
-            raise ValueError(f"r must have shape ({self.n_hidden},) or (n, {self.n_hidden}), got {r.shape}")
+            raise ValueError(
+                f"r must have shape ({self.n_hidden},) or (n, {self.n_hidden}), got {r.shape}"
+            )
         return r.astype(self.dtype) @ self.W_td.T
 
     def wake_step(self, z: np.ndarray, eta: float | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -242,7 +246,10 @@ class HMArea:
         check_choice(engine, "engine", ENGINES)
         rng = np.random.default_rng(self._sleep_seed.spawn(1)[0])
         errors = run_chunks(
-            total, chunk_size, progress, "HM area (wake-sleep)",
+            total,
+            chunk_size,
+            progress,
+            "HM area (wake-sleep)",
             lambda start, stop: self._train_chunk(Z, scale, start, stop, rng, engine),
         )
         self.n_samples_seen_ += total
@@ -266,8 +273,19 @@ class HMArea:
         if engine == "numba":
             err = np.empty(stop - start, dtype=np.float64)
             hm_train_chunk(
-                self.W_bu, self.W_td, Z, idx, scale, codes, c.sleep_value, c.beta,
-                c.n_sparse, c.eta, c.epsilon, c.decay, err,
+                self.W_bu,
+                self.W_td,
+                Z,
+                idx,
+                scale,
+                codes,
+                c.sleep_value,
+                c.beta,
+                c.n_sparse,
+                c.eta,
+                c.epsilon,
+                c.decay,
+                err,
             )
             return float(err.mean())
         total = 0.0
@@ -277,4 +295,3 @@ class HMArea:
             total += float(np.sum((z - z_tilde).astype(np.float64) ** 2))
             self.sleep_step(self._dense_sleep_code(codes[k]))
         return total / len(idx)
-

@@ -100,8 +100,19 @@ def hm_train_chunk(
     """
     t = W_bu.dtype.type
     _hm_kernel(W_bu.dtype.name)(
-        W_bu, W_td, Z, idx.astype(np.int64), scale, codes, t(sleep_value), t(beta),
-        t(n_sparse), t(eta), t(epsilon), t(decay), err,
+        W_bu,
+        W_td,
+        Z,
+        idx.astype(np.int64),
+        scale,
+        codes,
+        t(sleep_value),
+        t(beta),
+        t(n_sparse),
+        t(eta),
+        t(epsilon),
+        t(decay),
+        err,
     )
 
 
@@ -169,6 +180,12 @@ def som_train_chunk(
     """
     log_cutoff = float(-np.log(cutoff)) if cutoff > 0 else 0.0
     _som_kernel(
-        W, I, idx.astype(np.int64), sigmas.astype(np.float64), float(alpha), int(n_cols),
-        log_cutoff, winners,
+        W,
+        I,
+        idx.astype(np.int64),
+        sigmas.astype(np.float64),
+        float(alpha),
+        int(n_cols),
+        log_cutoff,
+        winners,
     )

@@ -25,8 +25,14 @@ import pandas as pd
 from . import __version__
 from ._validation import as_float_array
 from .config import NetworkConfig
-from .encoding import ACTIONS, WORDS, decode_motor, encode_motor, encode_vision, encode_word
-from .encoding import word_distances
+from .encoding import (
+    ACTIONS,
+    WORDS,
+    encode_motor,
+    encode_vision,
+    encode_word,
+    word_distances,
+)
 from .hm import HMArea
 from .layout import InputLayout
 from .modelfile import ModelFileError, read_model_file, write_model_file
@@ -87,11 +93,16 @@ class Performance:
     action: np.ndarray
 
 
-def _finish(cls: type, single: bool, **values: np.ndarray):  # noqa: ANN202
+def _finish(cls: type, single: bool, **values: np.ndarray):
     out = {}
     for f in fields(cls):
         v = np.asarray(values[f.name])
-        out[f.name] = _readonly(v[0].copy() if single else v)
+        if not single:
+            out[f.name] = _readonly(v)
+        elif v.ndim > 1:
+            out[f.name] = _readonly(v[0].copy())
+        else:
+            out[f.name] = v[0].item() if v.dtype != object else v[0]
     return cls(**out)
 
 
@@ -177,7 +188,11 @@ class MirrorNetwork:
         t = self.config.training
         Z = np.concatenate([vision, motor], axis=1).astype(self.hm.dtype)
         self.hm.fit(
-            Z, lr_scale, n_samples=t.hm_samples, engine=t.engine, chunk_size=t.chunk_size,
+            Z,
+            lr_scale,
+            n_samples=t.hm_samples,
+            engine=t.engine,
+            chunk_size=t.chunk_size,
             progress=progress,
         )
         language = language.astype(self.som.dtype)
@@ -187,7 +202,10 @@ class MirrorNetwork:
             return np.concatenate([language[rows], self.hm.infer(Z[rows])], axis=1)
 
         self.som.fit_stream(
-            som_inputs, n_samples=t.som_samples, engine=t.engine, chunk_size=t.chunk_size,
+            som_inputs,
+            n_samples=t.som_samples,
+            engine=t.engine,
+            chunk_size=t.chunk_size,
             progress=progress,
         )
         self.is_fitted_ = True
@@ -217,7 +235,9 @@ class MirrorNetwork:
         """
         v, single = self._vision(vision)
         n = len(v)
-        if isinstance(motor, str) or (isinstance(motor, (list, tuple)) and motor and isinstance(motor[0], str)):
+        if isinstance(motor, str) or (
+            isinstance(motor, (list, tuple)) and motor and isinstance(motor[0], str)
+        ):
             motor = encode_motor(motor, self.config.codes)  # type: ignore[arg-type]
         m = self._rows(motor, "motor", self.layout.n_motor, n)
         r = self.hm.infer(np.concatenate([v, m], axis=1))
@@ -228,8 +248,14 @@ class MirrorNetwork:
         wd = word_distances(language, self.config.codes)
         word = np.asarray(WORDS, dtype=object)[np.argmin(wd, axis=1)]
         return _finish(
-            Recognition, single, hm_r=r, som_distance=dist, som_winner=winner,
-            language=language, word_distance=wd, word=word,
+            Recognition,
+            single,
+            hm_r=r,
+            som_distance=dist,
+            som_winner=winner,
+            language=language,
+            word_distance=wd,
+            word=word,
         )
 
     def perform(self, vision: np.ndarray, word: str | list[str] | np.ndarray) -> Performance:
@@ -240,7 +266,9 @@ class MirrorNetwork:
         """
         v, single = self._vision(vision)
         n = len(v)
-        if isinstance(word, str) or (isinstance(word, (list, tuple)) and word and isinstance(word[0], str)):
+        if isinstance(word, str) or (
+            isinstance(word, (list, tuple)) and word and isinstance(word[0], str)
+        ):
             word = encode_word(word, self.config.codes)  # type: ignore[arg-type]
         lang = self._rows(word, "language", self.layout.n_language, n)
         z1 = np.concatenate([v, np.zeros((n, self.layout.n_motor))], axis=1)
@@ -252,8 +280,15 @@ class MirrorNetwork:
         motor = recon[:, self.layout.motor]
         action = np.asarray(ACTIONS, dtype=object)[np.argmax(motor, axis=1)]
         return _finish(
-            Performance, single, hm_r1=r1, som_distance=dist, som_winner=winner, hm_r2=r2,
-            reconstruction=recon, motor=motor, action=action,
+            Performance,
+            single,
+            hm_r1=r1,
+            som_distance=dist,
+            som_winner=winner,
+            hm_r2=r2,
+            reconstruction=recon,
+            motor=motor,
+            action=action,
         )
 
     def act(self, x: float, y: float, phi: float, word: str) -> str:
@@ -285,7 +320,11 @@ class MirrorNetwork:
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelFileError(f"{path} has an invalid configuration: {exc}") from exc
         net = cls(config)
-        for name, target in (("hm_W_bu", net.hm.W_bu), ("hm_W_td", net.hm.W_td), ("som_W", net.som.W)):
+        for name, target in (
+            ("hm_W_bu", net.hm.W_bu),
+            ("hm_W_td", net.hm.W_td),
+            ("som_W", net.som.W),
+        ):
             if name not in arrays:
                 raise ModelFileError(f"{path} lacks the array {name!r}")
             arr = arrays[name]

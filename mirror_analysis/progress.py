@@ -6,7 +6,6 @@ import sys
 from collections.abc import Callable
 
 import numpy as np
-
 from tqdm.auto import tqdm
 
 
@@ -35,7 +34,11 @@ def run_chunks(
 
     Returns the value each chunk returned (e.g. its mean error) as an array.
     """
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+    if (
+        isinstance(chunk_size, bool)
+        or not isinstance(chunk_size, (int, np.integer))
+        or chunk_size < 1
+    ):
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
     out = []
     with progress_bar(total, desc, progress) as bar:

@@ -209,7 +209,11 @@ class SOMArea:
         """
         check_choice(engine, "engine", ENGINES)
         self.check_weights()
-        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
+        if (
+            isinstance(n_samples, bool)
+            or not isinstance(n_samples, (int, np.integer))
+            or n_samples < 1
+        ):
             raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
         schedule = schedule if schedule is not None else SigmaSchedule(self.config.sigma_knots)
         sigmas = schedule(int(n_samples))
@@ -225,8 +229,14 @@ class SOMArea:
                 )
             if engine == "numba":
                 som_train_chunk(
-                    self.W, x, np.arange(len(x)), sigmas[start:stop], self.config.alpha,
-                    self.config.n_cols, self.config.neighbourhood_cutoff, winners[start:stop],
+                    self.W,
+                    x,
+                    np.arange(len(x)),
+                    sigmas[start:stop],
+                    self.config.alpha,
+                    self.config.n_cols,
+                    self.config.neighbourhood_cutoff,
+                    winners[start:stop],
                 )
             else:
                 for k in range(len(x)):

@@ -35,7 +35,9 @@ def toy_demonstrations(
     States are drawn uniformly in the vision frame (x in [0, 33], y in [-30, 30], any phi).
     """
     if n_steps < 1 or episode_length < 1:
-        raise ValueError(f"need n_steps >= 1 and episode_length >= 1, got {n_steps}, {episode_length}")
+        raise ValueError(
+            f"need n_steps >= 1 and episode_length >= 1, got {n_steps}, {episode_length}"
+        )
     step = np.arange(n_steps)
     episode = step // episode_length
     behaviour = np.asarray(WORDS, dtype=object)[episode % len(WORDS)]

@@ -1,0 +1,54 @@
+"""The command line and the package boundaries."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from mirror_analysis import MirrorNetwork, cli
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "mirror_analysis", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_version_and_usage():
+    out = run("--version")
+    assert out.returncode == 0 and out.stdout.startswith("mirror-analysis 0.")
+    assert cli.main([]) == 2
+    assert cli.main(["--help"]) == 0
+
+
+def test_unknown_command_and_preset_are_refused(capsys):
+    assert cli.main(["fly"]) == 2
+    assert "unknown command 'fly'" in capsys.readouterr().err
+    out = run("train", "--preset", "fastest", "--quiet")
+    assert out.returncode != 0 and "unknown preset 'fastest'" in out.stderr
+
+
+def test_train_quick_preset_writes_a_loadable_model(tmp_path):
+    model = tmp_path / "model.npz"
+    out = run("train", "--preset", "quick", "--quiet", "--out", str(model))
+    assert out.returncode == 0, out.stderr
+    assert "recognition_accuracy" in out.stdout and "performance_accuracy" in out.stdout
+    net = MirrorNetwork.load(model)
+    assert net.is_fitted_ and net.hm.n_samples_seen_ == 40_000
+
+
+def test_no_mirror_analysis_module_imports_pybullet():
+    code = (
+        "import importlib, pkgutil, sys, mirror_analysis\n"
+        "for m in pkgutil.walk_packages(mirror_analysis.__path__, 'mirror_analysis.'):\n"
+        "    if m.name != 'mirror_analysis.__main__':\n"
+        "        importlib.import_module(m.name)\n"
+        "print(sorted(k for k in sys.modules if k.startswith('mirror_analysis.'))[:3],"
+        " 'pybullet' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith("False") and "mirror_analysis.cli" in out.stdout

@@ -1,0 +1,58 @@
+"""The compiled training loops compute the same as the public one-step methods."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mirror_analysis.config import HMConfig, SOMConfig
+from mirror_analysis.hm import HMArea
+from mirror_analysis.som import SigmaSchedule, SOMArea
+
+TOL = {"float64": {"rtol": 1e-9, "atol": 1e-12}, "float32": {"rtol": 2e-4, "atol": 2e-6}}
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_hm_numba_loop_equals_the_one_step_methods(rng, dtype):
+    Z = rng.uniform(0, 2, (400, 20))
+    scale = np.where(rng.random(400) < 0.2, 5.0, 1.0)
+    cfg = HMConfig(n_rows=8, n_cols=8, eta=0.01)
+    fast = HMArea(20, cfg, seed=4, dtype=dtype)
+    slow = HMArea(20, cfg, seed=4, dtype=dtype)
+    fast.fit(Z, scale, n_samples=600, engine="numba", chunk_size=128, progress=False)
+    slow.fit(Z, scale, n_samples=600, engine="numpy", chunk_size=128, progress=False)
+    np.testing.assert_allclose(fast.W_td, slow.W_td, **TOL[dtype])
+    np.testing.assert_allclose(fast.W_bu, slow.W_bu, **TOL[dtype])
+    np.testing.assert_allclose(
+        fast.reconstruction_error_,
+        slow.reconstruction_error_,
+        rtol=1e-3 if dtype == "float32" else 1e-9,
+    )
+    assert not np.allclose(fast.W_td, HMArea(20, cfg, seed=4, dtype=dtype).W_td)
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+@pytest.mark.parametrize("cutoff", [0.0, 1e-9])
+def test_som_numba_loop_equals_the_one_step_methods(rng, dtype, cutoff):
+    X = rng.uniform(0, 1, (300, 30))
+    cfg = SOMConfig(n_rows=6, n_cols=7, neighbourhood_cutoff=cutoff)
+    schedule = SigmaSchedule(((0.0, 4.0), (0.3, 1.0), (1.0, 0.05)))
+    fast = SOMArea(30, cfg, seed=9, dtype=dtype)
+    slow = SOMArea(30, cfg, seed=9, dtype=dtype)
+    fast.fit(X, schedule, engine="numba", chunk_size=64, progress=False)
+    slow.fit(X, schedule, engine="numpy", chunk_size=64, progress=False)
+    np.testing.assert_array_equal(fast.winners_, slow.winners_)
+    np.testing.assert_allclose(fast.W, slow.W, **TOL[dtype])
+
+
+def test_numba_results_do_not_depend_on_the_thread_count(rng):
+    import numba
+
+    X = rng.uniform(0, 1, (200, 40))
+    results = []
+    for threads in (1, numba.config.NUMBA_NUM_THREADS):
+        numba.set_num_threads(threads)
+        som = SOMArea(40, SOMConfig(n_rows=6, n_cols=6), seed=1).fit(X, progress=False)
+        results.append(som.W.copy())
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    np.testing.assert_array_equal(results[0], results[1])
