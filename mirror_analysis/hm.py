@@ -118,6 +118,17 @@ class HMArea:
     def grid_shape(self) -> tuple[int, int]:
         return (self.config.n_rows, self.config.n_cols)
 
+    def check_weights(self) -> None:
+        """Refuse weights whose shapes do not match the sheet and the input size."""
+        want = {"W_bu": (self.n_hidden, self.n_inputs), "W_td": (self.n_inputs, self.n_hidden)}
+        for name, shape in want.items():
+            got = getattr(self, name).shape
+            if got != shape:
+                raise ValueError(
+                    f"HM weights {name} have shape {got}, but a {self.config.n_rows} x "
+                    f"{self.config.n_cols} sheet over {self.n_inputs} inputs needs {shape}"
+                )
+
     # -- the equations, one sample at a time ---------------------------------------------
     def transfer(self, x: np.ndarray) -> np.ndarray:
         """f(x) = exp(beta x) / (exp(beta x) + n), computed as 1 / (1 + n exp(-beta x))."""
@@ -133,6 +144,7 @@ class HMArea:
 
     def infer(self, z: np.ndarray) -> np.ndarray:
         """Recognition: r = f(W_bu z) for one input ``(n_inputs,)`` or a batch ``(n, n_inputs)``."""
+        self.check_weights()
         z = as_float_array(z, "z")
         if z.shape[-1] != self.n_inputs or z.ndim > 2:
             raise ValueError(
@@ -244,7 +256,13 @@ class HMArea:
         if total < 1:
             raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
         check_choice(engine, "engine", ENGINES)
-        rng = np.random.default_rng(self._sleep_seed.spawn(1)[0])
+        self.check_weights()
+        # sleep codes of this fit: keyed by the samples already seen, so a saved and
+        # reloaded area continues exactly as the original would have
+        seq = self._sleep_seed
+        rng = np.random.default_rng(
+            np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, self.n_samples_seen_))
+        )
         errors = run_chunks(
             total,
             chunk_size,

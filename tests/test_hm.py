@@ -160,3 +160,10 @@ def test_bad_input_is_refused(call, match):
 def test_impossible_configurations_are_refused(changes):
     with pytest.raises(ValueError, match=next(iter(changes))):
         HMConfig(**changes)
+
+
+def test_weights_that_do_not_match_the_sheet_are_refused():
+    hm = small_hm()
+    hm.W_bu = np.zeros((31, 7))
+    with pytest.raises(ValueError, match=r"6 x 5 sheet over 7 inputs needs \(30, 7\)"):
+        hm.infer(np.ones(7))

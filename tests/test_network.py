@@ -201,3 +201,15 @@ def test_configuration_round_trips_and_refuses_unknown_keys():
         NetworkConfig(seed=-1)
     with pytest.raises(ValueError, match="hm_samples"):
         TrainingConfig(hm_samples=0)
+
+
+@pytest.mark.slow
+def test_paper_scale_training_learns_the_toy_mapping():
+    rng = np.random.default_rng(5)
+    train, test = toy_demonstrations(100_000, rng), toy_demonstrations(3_000, rng)
+    net = MirrorNetwork(preset("paper")).fit(train, progress=False)
+    assert net.hm.n_samples_seen_ == net.som.n_samples_seen_ == 500_000
+    codes = net.encode_demonstrations(test)
+    performed = net.perform(codes.vision, list(test["behaviour"])).action
+    assert np.mean(performed == test["action"].to_numpy()) > 0.9
+    assert net.hm.reconstruction_error_[-1] < 0.05 * net.hm.reconstruction_error_[0]
