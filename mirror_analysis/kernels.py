@@ -3,8 +3,10 @@
 :class:`~mirror_analysis.hm.HMArea` and :class:`~mirror_analysis.som.SOMArea` define the
 algorithm one sample at a time in numpy; the loops here run exactly those equations, in the
 weights' precision, over a chunk of samples without returning to Python. They are tested
-equal to the one-step methods (``tests/test_kernels.py``). Each weight row is computed by a
-single thread, so results do not depend on the number of threads.
+equal to the one-step methods (``tests/test_kernels.py``). The loops are single-threaded on
+purpose: one update per sample leaves too little work per parallel region (numba's thread
+launch per sample cost up to 50x the update itself on a busy 2-core machine), and parallel
+seeds run as separate processes instead. Results therefore never depend on a thread count.
 """
 
 from __future__ import annotations
@@ -128,10 +130,10 @@ def hm_train_chunk(
     )
 
 
-@numba.njit(fastmath=True, boundscheck=False, nogil=True, parallel=True)
+@numba.njit(fastmath=True, boundscheck=False, nogil=True)
 def _distances(W, x, out):
     n, m = W.shape
-    for k in numba.prange(n):
+    for k in range(n):
         s = out[k] - out[k]
         for j in range(m):
             d = W[k, j] - x[j]

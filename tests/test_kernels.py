@@ -43,16 +43,3 @@ def test_som_numba_loop_equals_the_one_step_methods(rng, dtype, cutoff):
     slow.fit(X, schedule, engine="numpy", chunk_size=64, progress=False)
     np.testing.assert_array_equal(fast.winners_, slow.winners_)
     np.testing.assert_allclose(fast.W, slow.W, **TOL[dtype])
-
-
-def test_numba_results_do_not_depend_on_the_thread_count(rng):
-    import numba
-
-    X = rng.uniform(0, 1, (200, 40))
-    results = []
-    for threads in (1, numba.config.NUMBA_NUM_THREADS):
-        numba.set_num_threads(threads)
-        som = SOMArea(40, SOMConfig(n_rows=6, n_cols=6), seed=1).fit(X, progress=False)
-        results.append(som.W.copy())
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    np.testing.assert_array_equal(results[0], results[1])

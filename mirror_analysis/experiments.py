@@ -1,0 +1,522 @@
+"""The paper's tests of a trained model, as pure functions of plain data (no world).
+
+- Table 1 (paper section 3; DESIGN.md section 7): per behaviour, how often the student's
+  action differs from the teacher's in the same state, and which motor unit fails most,
+  '-' (the teacher's unit wrongly inactive) or '+' (the student's unit wrongly active).
+- Recognition (language omitted): per-step recognised word, accuracy per behaviour, the
+  confusion matrix and accuracy as a function of the step within a behaviour.
+- Word sensitivity (paper section 2.1): in a fixed visual state, does the motor output
+  change with the word?
+
+Anything that needs the arena (sampling random states, asking the teacher) is the caller's:
+these functions receive DataFrames, vision codes and models. A *model* is anything with
+``perform(vision_codes, words)`` (and ``recognise(vision_codes, motor_codes)``) returning
+objects with ``.motor``/``.action`` (``.word``/``.word_distance``): :class:`MirrorNetwork`
+and the one-step models of :mod:`mirror_analysis.onestep`.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ._validation import as_float_array
+from .config import CodeConfig
+from .encoding import ACTIONS, WORDS, encode_motor, encode_vision
+
+#: The paper's Table 1: behaviour -> (errors in 1000 steps, most failing unit, sign, count).
+PAPER_TABLE1: dict[str, tuple[int, str, str, int]] = {
+    "go": (242, "forward", "-", 205),
+    "pick": (538, "right", "-", 218),
+    "lift": (62, "backward", "+", 48),
+}
+SIGNS = ("-", "+")
+STATE_COLUMNS = ("vision_x", "vision_y", "vision_phi")
+
+
+# -- validation ---------------------------------------------------------------------------
+def _check_table(data: object, columns: Sequence[str], what: str) -> pd.DataFrame:
+    if not isinstance(data, pd.DataFrame):
+        raise ValueError(f"{what} must be a pandas DataFrame, got {type(data)!r}")
+    missing = [c for c in columns if c not in data.columns]
+    if missing:
+        raise ValueError(f"{what} lacks columns {missing}; it has {list(data.columns)}")
+    if len(data) == 0:
+        raise ValueError(f"{what} has no rows")
+    return data
+
+
+def _check_values(series: pd.Series, name: str, choices: Sequence[str]) -> None:
+    bad = sorted(set(series.astype(str)) - set(choices))
+    if series.isna().any():
+        raise ValueError(f"column {name!r} has missing values; expected one of {tuple(choices)}")
+    if bad:
+        raise ValueError(f"unknown {name} {bad[0]!r} in the data; expected one of {tuple(choices)}")
+
+
+def _codes_of(model: Any) -> CodeConfig:
+    config = getattr(model, "config", None)
+    codes = getattr(config, "codes", None)
+    return codes if isinstance(codes, CodeConfig) else CodeConfig()
+
+
+def _vision_codes(model: Any, states: pd.DataFrame) -> np.ndarray:
+    return encode_vision(
+        states["vision_x"].to_numpy(float),
+        states["vision_y"].to_numpy(float),
+        states["vision_phi"].to_numpy(float),
+        _codes_of(model),
+    )
+
+
+def _extra(by: Sequence[str] | None) -> list[str]:
+    return [] if by is None else list(by)
+
+
+# -- Table 1 ------------------------------------------------------------------------------
+def table1_long(data: pd.DataFrame, by: Sequence[str] | None = None) -> pd.DataFrame:
+    """Per behaviour (and ``by`` groups, e.g. ``['seed']``), the '-' and '+' count of every unit.
+
+    Parameters
+    ----------
+    data
+        One row per performance step with columns ``behaviour, teacher_action,
+        student_action`` (plus the ``by`` columns).
+    by
+        Extra grouping columns placed before ``behaviour``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``by + [behaviour, unit, sign, count]``: ``'-'`` counts steps where the
+        teacher used ``unit`` and the student did not; ``'+'`` steps where the student used
+        ``unit`` and the teacher did not. Every (behaviour, unit, sign) appears, zeros too.
+    """
+    extra = _extra(by)
+    data = _check_table(data, [*extra, "behaviour", "teacher_action", "student_action"], "data")
+    _check_values(data["behaviour"], "behaviour", WORDS)
+    _check_values(data["teacher_action"], "teacher_action", ACTIONS)
+    _check_values(data["student_action"], "student_action", ACTIONS)
+    teacher = data["teacher_action"].astype(str).to_numpy()
+    student = data["student_action"].astype(str).to_numpy()
+    wrong = teacher != student
+    flags = {}
+    for unit in ACTIONS:
+        flags[(unit, "-")] = wrong & (teacher == unit)
+        flags[(unit, "+")] = wrong & (student == unit)
+    rows = []
+    keys = [*extra, "behaviour"]
+    for key, index in data.groupby(keys, sort=True).indices.items():
+        key = key if isinstance(key, tuple) else (key,)
+        for unit in ACTIONS:
+            for sign in SIGNS:
+                rows.append((*key, unit, sign, int(flags[(unit, sign)][index].sum())))
+    out = pd.DataFrame(rows, columns=[*keys, "unit", "sign", "count"])
+    return _order_behaviours(out, extra)
+
+
+def _order_behaviours(frame: pd.DataFrame, extra: list[str]) -> pd.DataFrame:
+    order = {w: k for k, w in enumerate(WORDS)}
+    rank = frame["behaviour"].map(order)
+    frame = frame.assign(_rank=rank).sort_values([*extra, "_rank"], kind="stable")
+    return frame.drop(columns="_rank").reset_index(drop=True)
+
+
+def table1_counts(data: pd.DataFrame, by: Sequence[str] | None = None) -> pd.DataFrame:
+    """Table 1 of the paper: errors per behaviour and the most failing motor unit.
+
+    Parameters
+    ----------
+    data
+        One row per performance step: ``behaviour, teacher_action, student_action``.
+    by
+        Extra grouping columns (e.g. ``['seed']``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per behaviour (in ``WORDS`` order) with ``steps``, ``errors`` (student !=
+        teacher), ``error_rate``, ``minus_<unit>`` and ``plus_<unit>`` for every unit of
+        ``ACTIONS`` and ``worst_unit``, ``worst_sign``, ``worst_count``: the largest of the
+        eight counts. Ties go to the first unit in ``ACTIONS`` order, '-' before '+'. With
+        no errors ``worst_unit`` and ``worst_sign`` are missing (``None``) and ``worst_count`` 0.
+        Every error adds one '-' (teacher's unit) and one '+' (student's unit), so the
+        '-' counts and the '+' counts each sum to ``errors``.
+    """
+    extra = _extra(by)
+    long = table1_long(data, by)
+    keys = [*extra, "behaviour"]
+    steps = data.groupby(keys, sort=True).size().rename("steps")
+    errors = (
+        (data["teacher_action"].astype(str) != data["student_action"].astype(str))
+        .groupby([data[k] for k in keys], sort=True)
+        .sum()
+        .rename("errors")
+    )
+    rows = []
+    for key, group in long.groupby(keys, sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+        counts = {(u, s): int(c) for u, s, c in group[["unit", "sign", "count"]].itertuples(False)}
+        row: dict[str, Any] = dict(zip(keys, key, strict=True))
+        row["steps"] = int(steps.loc[key if len(key) > 1 else key[0]])
+        row["errors"] = int(errors.loc[key if len(key) > 1 else key[0]])
+        row["error_rate"] = row["errors"] / row["steps"]
+        for unit in ACTIONS:
+            row[f"minus_{unit}"] = counts[(unit, "-")]
+            row[f"plus_{unit}"] = counts[(unit, "+")]
+        row.update(_worst(counts))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _worst(counts: Mapping[tuple[str, str], int]) -> dict[str, Any]:
+    best_unit, best_sign, best = None, None, 0
+    for unit in ACTIONS:
+        for sign in SIGNS:
+            if counts[(unit, sign)] > best:
+                best_unit, best_sign, best = unit, sign, counts[(unit, sign)]
+    return {"worst_unit": best_unit, "worst_sign": best_sign, "worst_count": int(best)}
+
+
+def _cell(errors: float, unit: str | None, sign: str | None, count: float) -> str:
+    err = f"{errors:.0f}" if float(errors).is_integer() else f"{errors:.1f}"
+    if unit is None:
+        return err
+    cnt = f"{count:.0f}" if float(count).is_integer() else f"{count:.1f}"
+    return f"{err} ({unit}, {sign}{cnt})"
+
+
+def format_table1(
+    counts: pd.DataFrame,
+    paper: Mapping[str, tuple[int, str, str, int]] = PAPER_TABLE1,
+) -> str:
+    """Table 1 as Markdown, this model's figures beside the paper's.
+
+    ``counts`` is :func:`table1_counts` output. With several rows per behaviour (seeds),
+    the cell shows the mean errors, the most frequent worst unit/sign and the mean of its
+    count over the rows where it was the worst, plus the number of rows; the paper's
+    counts are per 1000 steps, so ``steps`` is shown too.
+    """
+    needed = ["behaviour", "steps", "errors", "worst_unit", "worst_sign", "worst_count"]
+    counts = _check_table(counts, needed, "counts")
+    lines = [
+        "| Performing | steps | errors (this model) | errors (paper, 1000 steps) |",
+        "|---|---|---|---|",
+    ]
+    for word in WORDS:
+        rows = counts[counts["behaviour"] == word]
+        if len(rows) == 0:
+            continue
+        ours = _cell_from_rows(rows)
+        ref = paper.get(word)
+        theirs = _cell(ref[0], ref[1], ref[2], ref[3]) if ref else "-"
+        steps = rows["steps"].mean()
+        steps_txt = f"{steps:.0f}" + (f" x {len(rows)}" if len(rows) > 1 else "")
+        lines.append(f"| '{word}' | {steps_txt} | {ours} | {theirs} |")
+    return "\n".join(lines) + "\n"
+
+
+def _cell_from_rows(rows: pd.DataFrame) -> str:
+    errors = float(rows["errors"].mean())
+    worst = rows.dropna(subset=["worst_unit"])
+    if len(worst) == 0:
+        return _cell(errors, None, None, 0)
+    pairs = list(zip(worst["worst_unit"], worst["worst_sign"], strict=True))
+    unit, sign = max(sorted(set(pairs)), key=pairs.count)
+    mask = [(u, s) == (unit, sign) for u, s in pairs]
+    count = float(worst.loc[mask, "worst_count"].mean())
+    text = _cell(errors, unit, sign, count)
+    return text if len(rows) == 1 else f"{text}, mean of {len(rows)}"
+
+
+def table1_protocol(model: Any, states: pd.DataFrame) -> pd.DataFrame:
+    """Run the Table 1 protocol on states the caller sampled: the student's action per state.
+
+    Parameters
+    ----------
+    model
+        Anything with ``perform(vision_codes, words)`` returning ``.action``.
+    states
+        One row per test step: ``behaviour`` (the instruction, held fixed), the
+        vision-frame state ``vision_x, vision_y, vision_phi`` and the teacher's action in
+        that state ``teacher_action``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy of ``states`` with ``student_action`` (one batched ``perform`` call).
+    """
+    states = _check_table(states, ["behaviour", *STATE_COLUMNS, "teacher_action"], "states")
+    _check_values(states["behaviour"], "behaviour", WORDS)
+    _check_values(states["teacher_action"], "teacher_action", ACTIONS)
+    vision = _vision_codes(model, states)
+    perf = model.perform(vision, list(states["behaviour"].astype(str)))
+    out = states.copy()
+    out["student_action"] = np.asarray(perf.action, dtype=object).astype(str)
+    return out
+
+
+def states_from_demonstrations(
+    demonstrations: pd.DataFrame, n_per_behaviour: int, rng: np.random.Generator
+) -> pd.DataFrame:
+    """Random test states of each behaviour drawn from recorded demonstration steps.
+
+    A physics-free stand-in for sampling random arena states: ``n_per_behaviour`` rows of
+    each behaviour drawn uniformly with replacement; the recorded ``action`` is the
+    teacher's action. Returns ``behaviour, vision_x, vision_y, vision_phi, teacher_action``.
+    """
+    demonstrations = _check_table(
+        demonstrations, ["behaviour", *STATE_COLUMNS, "action"], "demonstrations"
+    )
+    if isinstance(n_per_behaviour, bool) or not isinstance(n_per_behaviour, (int, np.integer)):
+        raise ValueError(f"n_per_behaviour must be a positive integer, got {n_per_behaviour!r}")
+    if n_per_behaviour < 1:
+        raise ValueError(f"n_per_behaviour must be a positive integer, got {n_per_behaviour!r}")
+    parts = []
+    for word in WORDS:
+        rows = demonstrations[demonstrations["behaviour"] == word]
+        if len(rows) == 0:
+            continue
+        pick = rng.integers(0, len(rows), size=int(n_per_behaviour))
+        parts.append(rows.iloc[pick])
+    if not parts:
+        raise ValueError(f"demonstrations hold none of the behaviours {WORDS}")
+    out = pd.concat(parts, ignore_index=True)
+    out = out[["behaviour", *STATE_COLUMNS, "action"]].rename(columns={"action": "teacher_action"})
+    return out.reset_index(drop=True)
+
+
+# -- recognition --------------------------------------------------------------------------
+def recognition_steps(model: Any, demonstrations: pd.DataFrame) -> pd.DataFrame:
+    """Recognise every step of demonstrations with the language omitted.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per step: ``episode, step, behaviour, action, recognised, correct,
+        som_winner`` (``-1`` for models without a winning unit, e.g. the one-step HM) and
+        the distance of the top-down language activation to each word, ``d_go, d_pick,
+        d_lift``.
+    """
+    cols = ["episode", "step", "behaviour", *STATE_COLUMNS, "action"]
+    demonstrations = _check_table(demonstrations, cols, "demonstrations")
+    _check_values(demonstrations["behaviour"], "behaviour", WORDS)
+    _check_values(demonstrations["action"], "action", ACTIONS)
+    codes = _codes_of(model)
+    vision = _vision_codes(model, demonstrations)
+    motor = encode_motor(list(demonstrations["action"].astype(str)), codes)
+    rec = model.recognise(vision, motor)
+    word = np.asarray(rec.word, dtype=object).astype(str)
+    winner = getattr(rec, "som_winner", None)
+    out = pd.DataFrame(
+        {
+            "episode": demonstrations["episode"].to_numpy(),
+            "step": demonstrations["step"].to_numpy(),
+            "behaviour": demonstrations["behaviour"].astype(str).to_numpy(),
+            "action": demonstrations["action"].astype(str).to_numpy(),
+            "recognised": word,
+            "correct": word == demonstrations["behaviour"].astype(str).to_numpy(),
+            "som_winner": (
+                np.full(len(word), -1, dtype=np.int64)
+                if winner is None
+                else np.asarray(winner, dtype=np.int64)
+            ),
+        }
+    )
+    distance = np.atleast_2d(np.asarray(rec.word_distance, dtype=np.float64))
+    for k, w in enumerate(WORDS):
+        out[f"d_{w}"] = distance[:, k]
+    return out
+
+
+def recognition_accuracy(steps: pd.DataFrame, *, overall: bool = True) -> pd.DataFrame:
+    """Accuracy per behaviour: ``behaviour, n, correct, accuracy`` (plus ``'all'`` if asked)."""
+    steps = _check_table(steps, ["behaviour", "correct"], "steps")
+    _check_values(steps["behaviour"], "behaviour", WORDS)
+    grouped = steps.groupby("behaviour")["correct"]
+    out = pd.DataFrame({"n": grouped.size(), "correct": grouped.sum().astype(int)})
+    out = out.reindex([w for w in WORDS if w in out.index]).rename_axis("behaviour")
+    out = out.reset_index()
+    if overall:
+        total = pd.DataFrame(
+            {"behaviour": ["all"], "n": [len(steps)], "correct": [int(steps["correct"].sum())]}
+        )
+        out = pd.concat([out, total], ignore_index=True)
+    out["accuracy"] = out["correct"] / out["n"]
+    return out
+
+
+def confusion(steps: pd.DataFrame) -> pd.DataFrame:
+    """Long-form confusion matrix: ``behaviour, recognised, count, fraction``.
+
+    ``fraction`` is the share of the behaviour's steps recognised as each word (each
+    behaviour's fractions sum to 1). All ``WORDS`` x ``WORDS`` pairs of the behaviours
+    present appear, zero counts included.
+    """
+    steps = _check_table(steps, ["behaviour", "recognised"], "steps")
+    _check_values(steps["behaviour"], "behaviour", WORDS)
+    _check_values(steps["recognised"], "recognised", WORDS)
+    table = pd.crosstab(steps["behaviour"], steps["recognised"])
+    present = [w for w in WORDS if w in table.index]
+    table = table.reindex(index=present, columns=list(WORDS), fill_value=0)
+    long = table.stack().rename("count").reset_index()
+    long.columns = ["behaviour", "recognised", "count"]
+    long["count"] = long["count"].astype(int)
+    totals = long.groupby("behaviour")["count"].transform("sum")
+    long["fraction"] = long["count"] / totals
+    return long
+
+
+def confusion_wide(conf: pd.DataFrame, value: str = "fraction") -> pd.DataFrame:
+    """The confusion matrix as a behaviour x recognised table of ``value`` (mean over rows)."""
+    conf = _check_table(conf, ["behaviour", "recognised", value], "confusion")
+    wide = conf.pivot_table(index="behaviour", columns="recognised", values=value, aggfunc="mean")
+    rows = [w for w in WORDS if w in wide.index]
+    return wide.reindex(index=rows, columns=list(WORDS)).fillna(0.0)
+
+
+def behaviour_step(steps: pd.DataFrame) -> np.ndarray:
+    """The position (0, 1, ...) of each row within its run of one behaviour in one episode.
+
+    Rows are ordered by ``episode, step``; a run is a maximal stretch of consecutive rows
+    with the same episode and behaviour, so this works whether an episode is one behaviour
+    or a whole go -> pick -> lift loop.
+    """
+    steps = _check_table(steps, ["episode", "step", "behaviour"], "steps")
+    order = np.lexsort((steps["step"].to_numpy(), steps["episode"].to_numpy()))
+    ep = steps["episode"].to_numpy()[order]
+    beh = steps["behaviour"].astype(str).to_numpy()[order]
+    new_run = np.r_[True, (ep[1:] != ep[:-1]) | (beh[1:] != beh[:-1])]
+    run = np.cumsum(new_run) - 1
+    starts = np.flatnonzero(new_run)
+    position = np.arange(len(order)) - starts[run]
+    out = np.empty(len(order), dtype=np.int64)
+    out[order] = position
+    return out
+
+
+def accuracy_by_step(steps: pd.DataFrame, max_step: int | None = None) -> pd.DataFrame:
+    """Recognition accuracy as a function of the step within the behaviour.
+
+    Returns ``behaviour, step_in_behaviour, n, accuracy``; steps beyond ``max_step`` are
+    dropped (not pooled).
+    """
+    steps = _check_table(steps, ["episode", "step", "behaviour", "correct"], "steps")
+    if max_step is not None and (
+        isinstance(max_step, bool) or not isinstance(max_step, (int, np.integer)) or max_step < 0
+    ):
+        raise ValueError(f"max_step must be a non-negative integer or None, got {max_step!r}")
+    frame = steps.assign(step_in_behaviour=behaviour_step(steps))
+    if max_step is not None:
+        frame = frame[frame["step_in_behaviour"] <= max_step]
+    grouped = frame.groupby(["behaviour", "step_in_behaviour"])["correct"]
+    out = pd.DataFrame({"n": grouped.size(), "accuracy": grouped.mean()}).reset_index()
+    rank = out["behaviour"].map({w: k for k, w in enumerate(WORDS)})
+    out = out.assign(_rank=rank).sort_values(["_rank", "step_in_behaviour"], kind="stable")
+    return out.drop(columns="_rank").reset_index(drop=True)
+
+
+# -- word sensitivity (paper section 2.1) -------------------------------------------------
+def word_sensitivity(
+    model: Any, vision_codes: np.ndarray, words: Sequence[str] = WORDS
+) -> pd.DataFrame:
+    """Does the motor output change with the word in a fixed visual state?
+
+    Parameters
+    ----------
+    model
+        Anything with ``perform(vision_codes, words)`` returning ``.motor`` ``(n, 4)`` and
+        ``.action`` ``(n,)``.
+    vision_codes
+        ``(n, n_vision)`` vision codes, one fixed state per row.
+    words
+        At least two distinct words of ``WORDS``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per state: ``state``, ``action_<word>`` for every word, ``n_actions``
+        (distinct actions over the words), ``differs`` (``n_actions > 1``) and
+        ``motor_distance``: the mean over word pairs of the L2 distance between the motor
+        activation vectors.
+    """
+    words = list(words)
+    if len(set(words)) < 2:
+        raise ValueError(f"word_sensitivity needs at least two distinct words, got {words}")
+    for w in words:
+        if w not in WORDS:
+            raise ValueError(f"unknown word {w!r}; expected one of {WORDS}")
+    v = as_float_array(vision_codes, "vision_codes")
+    if v.ndim != 2 or len(v) == 0:
+        raise ValueError(f"vision_codes must have shape (n, n_vision) with n >= 1, got {v.shape}")
+    motor, actions = {}, {}
+    for w in words:
+        perf = model.perform(v, [w] * len(v))
+        motor[w] = np.atleast_2d(np.asarray(perf.motor, dtype=np.float64))
+        actions[w] = np.asarray(perf.action, dtype=object).astype(str).reshape(len(v))
+    out = pd.DataFrame({"state": np.arange(len(v))})
+    for w in words:
+        out[f"action_{w}"] = actions[w]
+    stacked = np.stack([actions[w] for w in words], axis=1)
+    out["n_actions"] = [len(set(row)) for row in stacked]
+    out["differs"] = out["n_actions"] > 1
+    pairs = list(itertools.combinations(words, 2))
+    dist = np.mean([np.linalg.norm(motor[a] - motor[b], axis=1) for a, b in pairs], axis=0)
+    out["motor_distance"] = dist
+    return out
+
+
+# -- activation sequences (Figs. 5 and 6) -------------------------------------------------
+def activation_frames(
+    net: Any, demonstrations: pd.DataFrame, mode: str = "recognition", *, som_sigma: float = 1.0
+) -> tuple[dict[str, np.ndarray], dict[str, tuple[int, int]]]:
+    """Per-step activations of every area (input of ``plots.plot_activation_sequence``).
+
+    Parameters
+    ----------
+    net
+        A :class:`~mirror_analysis.network.MirrorNetwork`.
+    demonstrations
+        The steps to show, in order (e.g. ten steps of one 'go' episode).
+    mode
+        ``'recognition'`` (Fig. 5: rows HM, SOM, language = the winner's language weights)
+        or ``'performance'`` (Fig. 6: rows HM step 1, SOM, HM step 2, motor), with the
+        instruction taken from the ``behaviour`` column.
+    som_sigma
+        The SOM row shows the Gaussian ``T`` of this width around the winner (the winner
+        alone would be a single dark pixel).
+
+    Returns
+    -------
+    (frames, shapes)
+        Area name -> ``(n_steps, n_units)`` and area name -> sheet shape.
+    """
+    if mode not in ("recognition", "performance"):
+        raise ValueError(f"unknown mode {mode!r}; expected 'recognition' or 'performance'")
+    cols = ["behaviour", *STATE_COLUMNS, "action"]
+    demonstrations = _check_table(demonstrations, cols, "demonstrations")
+    _check_values(demonstrations["behaviour"], "behaviour", WORDS)
+    _check_values(demonstrations["action"], "action", ACTIONS)
+    codes = _codes_of(net)
+    vision = _vision_codes(net, demonstrations)
+    hm_shape, som_shape = tuple(net.hm.grid_shape), tuple(net.som.grid_shape)
+    if mode == "recognition":
+        rec = net.recognise(vision, encode_motor(list(demonstrations["action"]), codes))
+        som = np.stack([net.som.neighbourhood(int(k), som_sigma) for k in rec.som_winner])
+        frames = {"HM": np.asarray(rec.hm_r), "SOM": som, "language": np.asarray(rec.language)}
+        shapes = {"HM": hm_shape, "SOM": som_shape, "language": (4, 20)}
+        return frames, shapes
+    perf = net.perform(vision, list(demonstrations["behaviour"].astype(str)))
+    som = np.stack([net.som.neighbourhood(int(k), som_sigma) for k in perf.som_winner])
+    frames = {
+        "HM step 1": np.asarray(perf.hm_r1),
+        "SOM": som,
+        "HM step 2": np.asarray(perf.hm_r2),
+        "motor": np.asarray(perf.motor),
+    }
+    shapes = {"HM step 1": hm_shape, "SOM": som_shape, "HM step 2": hm_shape, "motor": (1, 4)}
+    return frames, shapes
