@@ -1,16 +1,14 @@
 """The main job: ``mirror-analysis reproduce``.
 
-At this stage of the project it trains the hierarchy at the preset's scale (``paper``: the
-paper's sizes and 500,000 examples per layer) on the toy stream of
-:mod:`mirror_analysis.synthetic`, or on a demonstration table given with ``--data``, and
-prints recognition and performance on held-out data; the arena pipeline (demonstrations,
-Table 1, figures) replaces the toy stream next.
+Records demonstrations in the PyBullet arena, trains the hierarchy (and the one-step
+networks it is compared with) for every seed, runs every test of the paper and writes the
+report (Markdown, PNG figures, CSV tables, ``summary.json``). See ``analyses/pipeline.py``.
 """
 
 from __future__ import annotations
 
-from . import train
+from .pipeline import cli_main
 
 
 def main(argv: list[str] | None = None) -> int:
-    return train.main(argv, prog="mirror-analysis reproduce")
+    return cli_main(argv, prog="mirror-analysis reproduce")

@@ -1,0 +1,75 @@
+"""``mirror-analysis demonstrate``: record the teacher's demonstrations to a Parquet file.
+
+Examples
+--------
+    mirror-analysis demonstrate --steps 500000 --seed 1 --workers 2 --out demos.parquet
+    python -m analyses.demonstrate --steps 20000 --mode continue --out demos.parquet
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Argument parser of the subcommand."""
+    ap = argparse.ArgumentParser(
+        prog="mirror-analysis demonstrate",
+        description="Record the teacher robot looping go -> pick -> lift in the PyBullet arena.",
+    )
+    ap.add_argument("--steps", type=int, default=500_000, help="control steps (rows)")
+    ap.add_argument("--seed", type=int, default=0, help="root seed")
+    ap.add_argument("--workers", type=int, default=1, help="worker processes")
+    ap.add_argument("--mode", choices=("jump", "continue"), default="jump", help="continuity mode")
+    ap.add_argument("--backend", choices=("bullet", "twin"), default="bullet")
+    ap.add_argument("--out", type=Path, default=Path("demonstrations.parquet"), help="output file")
+    ap.add_argument("--cache-dir", type=Path, default=None, help="cache root (default: env/home)")
+    ap.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the subcommand; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO)
+    from sim_bullet import record_demonstrations
+    from sim_bullet.demonstrations import write_demonstrations
+
+    t0 = time.perf_counter()
+    try:
+        df = record_demonstrations(
+            args.steps,
+            seed=args.seed,
+            mode=args.mode,
+            workers=args.workers,
+            cache_dir=args.cache_dir,
+            cache=not args.no_cache,
+            progress=not args.quiet,
+            backend=args.backend,
+        )
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    write_demonstrations(df, args.out)
+    if not args.quiet:
+        dt = time.perf_counter() - t0
+        lengths = df.groupby("episode").agg(b=("behaviour", "first"), n=("step", "size"))
+        summary = {
+            "rows": len(df),
+            "seconds": round(dt, 2),
+            "mean_episode_length": lengths.groupby("b")["n"].mean().round(2).to_dict(),
+            "attrs": df.attrs,
+        }
+        print(f"wrote {args.out}")
+        print(json.dumps(summary, indent=1))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,195 @@
+"""One implementation behind ``mirror-analysis reproduce`` and every experiment script.
+
+``run`` computes the requested experiments for every seed (in parallel, cached) and writes
+their report sections; ``cli_main`` is the command line of ``reproduce`` and of each script
+in ``analyses/`` (which passes ``only=[its name]``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import importlib.metadata
+import json
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+import mirror_analysis
+
+from . import architectures, closed_loop, figures, recognition, table1, training
+from .common import (
+    DEFAULT_OUT,
+    REPRODUCE_PRESETS,
+    ReproduceConfig,
+    Subject,
+    check_cache,
+    default_cache_dir,
+    reproduce_config,
+    run_seeds,
+)
+from .report import Report, check_writable
+
+EXPERIMENTS = {m.NAME: m for m in (training, recognition, table1, closed_loop, architectures)}
+SECTIONS = (*EXPERIMENTS, figures.NAME)
+
+
+def seed_job(
+    seed: int,
+    *,
+    config: ReproduceConfig,
+    cache_dir: Path,
+    names: tuple[str, ...],
+    demo_workers: int,
+    progress: bool,
+) -> dict[str, pd.DataFrame]:
+    """Every stage for one subject; returns its result tables and stage timings."""
+    subject = Subject(config, seed, cache_dir, demo_workers=demo_workers, progress=progress)
+    timings = []
+
+    def stage(name: str, fn: Any) -> Any:
+        t0 = time.perf_counter()
+        out = fn()
+        timings.append({"seed": seed, "stage": name, "seconds": time.perf_counter() - t0})
+        return out
+
+    stage("demonstrations", lambda: (subject.demonstrations, subject.test_demonstrations))
+    stage("train hierarchy", lambda: subject.network)
+    if "architectures" in names:
+        stage("train one-step SOM", lambda: subject.onestep_som)
+        stage("train one-step HM", lambda: subject.onestep_hm)
+    frames: dict[str, pd.DataFrame] = {}
+    for name in names:
+        if name in EXPERIMENTS:
+            frames.update(stage(name, lambda n=name: EXPERIMENTS[n].per_seed(subject)))
+    frames["timings"] = pd.DataFrame(timings)
+    return frames
+
+
+def run(
+    config: ReproduceConfig,
+    *,
+    out: Path = DEFAULT_OUT,
+    only: list[str] | None = None,
+    workers: int = 1,
+    scheduler: str | Any | None = None,
+    cache_dir: Path | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the experiments ``only`` (default: all) for every seed and write the report."""
+    names = tuple(SECTIONS if only is None else only)
+    unknown = [n for n in names if n not in SECTIONS]
+    if unknown:
+        raise ValueError(f"unknown experiment(s) {unknown}; expected some of {SECTIONS}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    check_writable(out)
+    cache = check_cache(Path(cache_dir) if cache_dir is not None else default_cache_dir())
+    seeds = list(range(config.seeds))
+    parallel = scheduler is not None or (workers > 1 and len(seeds) > 1)
+    job = functools.partial(
+        seed_job,
+        config=config,
+        cache_dir=cache,
+        names=names,
+        demo_workers=1 if parallel else workers,
+        progress=progress and not parallel,
+    )
+    t0 = time.perf_counter()
+    results = run_seeds(job, seeds, workers=workers, scheduler=scheduler)
+    frames = {key: pd.concat([r[key] for r in results], ignore_index=True) for key in results[0]}
+    report = Report(out)
+    findings: dict[str, Any] = {}
+    for name in names:
+        if name in EXPERIMENTS:
+            findings.update(EXPERIMENTS[name].section(report, frames))
+    if figures.NAME in names:
+        findings.update(figures.section(report, Subject(config, 0, cache)))
+    timings = frames["timings"].groupby("stage", sort=False)["seconds"].sum().round(2)
+    summary = {
+        "config": config.to_dict(),
+        "config_hash": config.hash(),
+        "seeds": seeds,
+        "experiments": list(names),
+        "engine": "dask" if scheduler is not None else ("joblib" if parallel else "in-process"),
+        "workers": workers,
+        "wall_seconds": round(time.perf_counter() - t0, 2),
+        "stage_seconds_summed_over_seeds": timings.to_dict(),
+        "versions": versions(),
+        "results": findings,
+    }
+    report.write_index(
+        "Reproduction report",
+        preamble(config, summary),
+        summary,
+    )
+    return summary
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version(), "mirror-analysis": mirror_analysis.__version__}
+    for name in ("numpy", "scipy", "pandas", "numba", "pybullet", "matplotlib", "seaborn"):
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+            out[name] = "not installed"
+    return out
+
+
+def preamble(config: ReproduceConfig, summary: dict[str, Any]) -> str:
+    stages = ", ".join(
+        f"{k} {v:.0f} s" for k, v in summary["stage_seconds_summed_over_seeds"].items()
+    )
+    return (
+        f"Preset `{config.preset}`, {config.seeds} seed(s) (each its own demonstrations and "
+        f"initial weights), demonstrations in `{config.mode}` mode; configuration hash "
+        f"`{summary['config_hash']}`. Generated by `mirror-analysis reproduce` in "
+        f"{summary['wall_seconds']:.0f} s ({summary['engine']}, {summary['workers']} worker(s)); "
+        f"stage times summed over seeds: {stages}. Intervals are 95 % Student-t intervals over "
+        "seeds. Machine-readable summary: `summary.json`."
+    )
+
+
+def build_parser(prog: str, with_only: bool) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog, description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--preset", default="paper", help=f"one of {tuple(REPRODUCE_PRESETS)}")
+    parser.add_argument("--seeds", type=int, default=1, help="number of subjects (seeds)")
+    parser.add_argument("--workers", type=int, default=1, help="parallel processes")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="report folder")
+    parser.add_argument("--scheduler", help="Dask scheduler address (runs seeds on it)")
+    parser.add_argument(
+        "--cache-dir",
+        type=Path,
+        help="cache folder (default $MIRROR_ANALYSIS_CACHE or ~/.cache/mirror-analysis)",
+    )
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    if with_only:
+        parser.add_argument("--only", nargs="+", choices=SECTIONS, help="run only these")
+    return parser
+
+
+def cli_main(argv: list[str] | None, prog: str, only: list[str] | None = None) -> int:
+    parser = build_parser(prog, with_only=only is None)
+    args = parser.parse_args(argv)
+    try:
+        config = reproduce_config(args.preset, seeds=args.seeds)
+        summary = run(
+            config,
+            out=args.out,
+            only=only or getattr(args, "only", None),
+            workers=args.workers,
+            scheduler=args.scheduler,
+            cache_dir=args.cache_dir,
+            progress=not args.quiet,
+        )
+    except (ValueError, PermissionError, RuntimeError) as exc:
+        parser.exit(2, f"{prog}: error: {exc}\n")
+    if args.json:
+        print(json.dumps(summary, indent=2, default=str))
+    else:
+        print(f"report written to {args.out / 'README.md'} in {summary['wall_seconds']:.0f} s")
+    return 0

@@ -1,0 +1,122 @@
+"""Recognition (language omitted): which word does the network report for an observed step?
+
+Every step of held-out demonstrations (recorded in the arena from a seed stream the network
+never saw) is given as vision + the teacher's motor command with the language input silent;
+the SOM winner's language weights are compared with the three word patterns.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from mirror_analysis.experiments import (
+    accuracy_by_step,
+    confusion,
+    confusion_wide,
+    recognition_accuracy,
+    recognition_steps,
+)
+from mirror_analysis.plots import plot_confusion
+from mirror_analysis.statistics import summarise
+
+from .common import Subject, cached_frame
+from .report import Report
+
+NAME = "recognition"
+TITLE = "Recognition"
+EARLY_STEPS = 5
+
+
+def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
+    def compute() -> pd.DataFrame:
+        out = recognition_steps(subject.network, subject.test_demonstrations)
+        out.insert(0, "seed", subject.seed)
+        return out
+
+    return {"recognition_steps": cached_frame(subject.result_path(NAME), compute)}
+
+
+def by_seed(steps: pd.DataFrame, fn, **kwargs) -> pd.DataFrame:
+    """Apply a per-table function to each seed's steps and stack the results."""
+    parts = []
+    for seed, rows in steps.groupby("seed"):
+        part = fn(rows, **kwargs)
+        part.insert(0, "seed", seed)
+        parts.append(part)
+    return pd.concat(parts, ignore_index=True)
+
+
+def plot_accuracy_by_step(data: pd.DataFrame):
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    sns.lineplot(
+        data=data,
+        x="step_in_behaviour",
+        y="accuracy",
+        hue="behaviour",
+        ax=ax,
+        errorbar=("ci", 95),
+        marker="o",
+    )
+    ax.set_xlabel("step within the behaviour")
+    ax.set_ylabel("recognition accuracy")
+    ax.set_ylim(0, 1.02)
+    fig.tight_layout()
+    return fig
+
+
+def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
+    steps = frames["recognition_steps"]
+    accuracy = by_seed(steps, recognition_accuracy)
+    summary = summarise(accuracy, "accuracy", ["behaviour"])
+    conf = by_seed(steps, confusion)
+    by_step = by_seed(steps, accuracy_by_step, max_step=30)
+    early = by_step[by_step["step_in_behaviour"] < EARLY_STEPS]["accuracy"].mean()
+    late = by_step[by_step["step_in_behaviour"] >= EARLY_STEPS]["accuracy"].mean()
+    overall = summary.set_index("behaviour").loc["all"]
+    wide = confusion_wide(conf).reset_index()
+    interpretation = (
+        f"Overall {overall['mean']:.1%} of held-out steps are recognised (95 % interval over "
+        f"seeds {overall['ci_low']:.1%} - {overall['ci_high']:.1%}; chance is 33 %). In the "
+        f"first {EARLY_STEPS} steps of a behaviour accuracy is {early:.1%}, later {late:.1%}: "
+        + (
+            "early steps are the more ambiguous ones, as the paper says."
+            if early < late
+            else "early steps are not harder here, unlike the paper's remark."
+        )
+    )
+    body = "\n\n".join(
+        [
+            __doc__.split("\n\n", 1)[1].strip(),
+            report.table("recognition_accuracy", summary),
+            "Confusion (rows: the behaviour performed; columns: the word recognised; mean "
+            "fraction over seeds):",
+            report.table("recognition_confusion", wide),
+            report.figure(
+                "recognition_confusion",
+                plot_confusion(conf),
+                "Recognition confusion matrix (mean fraction over seeds)",
+            ),
+            report.figure(
+                "recognition_by_step",
+                plot_accuracy_by_step(by_step),
+                "Recognition accuracy by step within a behaviour (95 % interval)",
+            ),
+            interpretation,
+        ]
+    )
+    report.section(NAME, TITLE, body)
+    return {"recognition_accuracy": summary.to_dict(orient="records")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run this experiment alone and write its report section."""
+    from .pipeline import cli_main
+
+    return cli_main(argv, prog="python -m analyses.recognition", only=[NAME])
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,72 @@
+"""The report: Markdown sections with PNG figures and CSV tables, every file written atomically."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from mirror_analysis.modelfile import atomic_write_bytes
+from mirror_analysis.plots import save_figure
+
+
+def check_writable(out: Path) -> Path:
+    """Refuse an output folder that cannot be created or written, before any work starts."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise PermissionError(f"cannot write the report to {out}: {exc.strerror or exc}") from exc
+    return out
+
+
+def markdown_table(frame: pd.DataFrame, digits: int = 3) -> str:
+    """A GitHub-flavoured Markdown table of ``frame`` (no index)."""
+
+    def cell(v: Any) -> str:
+        if isinstance(v, (float, np.floating)):
+            return "" if np.isnan(v) else f"{v:.{digits}f}"
+        return str(v)
+
+    head = "| " + " | ".join(map(str, frame.columns)) + " |"
+    rule = "|" + "|".join("---" for _ in frame.columns) + "|"
+    rows = ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join([head, rule, *rows])
+
+
+class Report:
+    """Collects sections; figures go to ``figures/``, tables to ``tables/``."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = check_writable(Path(out))
+        (self.out / "figures").mkdir(exist_ok=True)
+        (self.out / "tables").mkdir(exist_ok=True)
+        self.sections: list[tuple[str, str, str]] = []
+
+    def figure(self, name: str, fig: Any, caption: str) -> str:
+        save_figure(fig, self.out / "figures" / f"{name}.png")
+        return f"![{caption}](figures/{name}.png)\n\n*{caption}*"
+
+    def table(self, name: str, frame: pd.DataFrame, digits: int = 3) -> str:
+        path = self.out / "tables" / f"{name}.csv"
+        atomic_write_bytes(path, lambda fh: fh.write(frame.to_csv(index=False).encode()))
+        return markdown_table(frame, digits) + f"\n\n(`tables/{name}.csv`)"
+
+    def section(self, name: str, title: str, body: str) -> None:
+        text = f"## {title}\n\n{body.strip()}\n"
+        atomic_write_bytes(self.out / f"{name}.md", lambda fh: fh.write(text.encode()))
+        self.sections.append((name, title, text))
+
+    def write_index(self, title: str, preamble: str, summary: dict[str, Any]) -> Path:
+        body = "\n".join(text for _, _, text in self.sections)
+        text = f"# {title}\n\n{preamble.strip()}\n\n{body}"
+        atomic_write_bytes(self.out / "README.md", lambda fh: fh.write(text.encode()))
+        blob = json.dumps(summary, indent=2, sort_keys=True, default=str).encode()
+        return atomic_write_bytes(self.out / "summary.json", lambda fh: fh.write(blob))
