@@ -8,7 +8,13 @@ world is ``pi - phi``.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import math
+import os
+import sys
+import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from typing import Any
@@ -55,8 +61,8 @@ class ArenaConfig:
     drive_substeps: int = 5
     step_units: float = 0.9
     turn_rad: float = 0.1
-    forward_gain: float = 1.0
-    turn_gain: float = 1.0
+    forward_gain: float = 1.0099
+    turn_gain: float = 1.018
     max_wheel_force: float = 0.03
     wheel_friction: float = 2.0
     solver_iterations: int = 20
@@ -89,13 +95,7 @@ class ArenaConfig:
         t_drive = self.drive_substeps * self.time_step
         # Integral of a first-order-free ramp: distance = v * t_drive (velocity control is stiff).
         v = self.forward_gain * self.step_units * self.geometry.unit_m / t_drive / WHEEL_RADIUS_M
-        w = (
-            self.turn_gain
-            * self.turn_rad
-            / t_drive
-            * (AXLE_TRACK_M / 2.0)
-            / WHEEL_RADIUS_M
-        )
+        w = self.turn_gain * self.turn_rad / t_drive * (AXLE_TRACK_M / 2.0) / WHEEL_RADIUS_M
         if action == "forward":
             return (v, v)
         if action == "backward":
@@ -105,6 +105,49 @@ class ArenaConfig:
         if action == "left":
             return (-w, w)
         raise ValueError(f"unknown action {action!r}; expected one of {ACTIONS}")
+
+
+@contextlib.contextmanager
+def _quiet_c_stdout() -> Iterator[None]:
+    """Silence what the PyBullet C library prints on connect (``argv[0]=``) on fd 1."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stdout (e.g. captured): nothing to do
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+        yield
+    finally:
+        try:
+            ctypes.CDLL(None).fflush(None)
+        except (OSError, AttributeError):  # pragma: no cover - non-POSIX libc
+            pass
+        os.dup2(saved, fd)
+        os.close(saved)
+        os.close(devnull)
+
+
+class PhysicsTimer:
+    """Opt-in, process-wide accounting of the time spent in the physics calls of ``apply``.
+
+    Used by ``benchmarks/bench_arena.py`` to split a demonstration run into bare PyBullet time
+    (motor commands and ``stepSimulation``) and everything else, in the same run.
+    """
+
+    enabled: bool = False
+    seconds: float = 0.0
+    steps: int = 0
+
+    @classmethod
+    def reset(cls, enabled: bool = True) -> None:
+        """Zero the counters and switch accounting on (or off)."""
+        cls.enabled = enabled
+        cls.seconds = 0.0
+        cls.steps = 0
 
 
 def robot_urdf_path() -> str:
@@ -133,10 +176,15 @@ class Arena:
         self.config = config if config is not None else ArenaConfig()
         self.geometry = self.config.geometry
         mode = pybullet.GUI if gui else pybullet.DIRECT
-        self._client: BulletClient | None = BulletClient(connection_mode=mode)
+        with _quiet_c_stdout():
+            self._client: BulletClient | None = BulletClient(connection_mode=mode)
         self.client_id: int = self._client._client
         self._build()
         self._velocities = {a: self.config.wheel_velocities(a) for a in ACTIONS}
+        # Bound client methods, looked up once (BulletClient wraps each attribute access).
+        self._step = self._client.stepSimulation
+        self._motors = self._client.setJointMotorControlArray
+        self._pose = self._client.getBasePositionAndOrientation
         self.reset(State(self.geometry.depth / 2.0, 0.0, 0.0))
 
     # ------------------------------------------------------------------ construction
@@ -171,12 +219,16 @@ class Arena:
         self.wall_ids = []
         for (cx, cy), half in walls:
             col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
-            vis = p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.7] * 3 + [1])
+            vis = p.createVisualShape(
+                pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.7] * 3 + [1]
+            )
             self.wall_ids.append(p.createMultiBody(0, col, vis, [cx, cy, h / 2]))
         th = 0.10
         half = (g.table_depth * u / 2, g.table_half_width * u, th / 2)
         col = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
-        vis = p.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.35, 0.2, 1])
+        vis = p.createVisualShape(
+            pybullet.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.35, 0.2, 1]
+        )
         self.table_id = p.createMultiBody(0, col, vis, [half[0], 0.0, th / 2])
         rt = 0.02
         vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=rt, rgbaColor=[1.0, 0.55, 0.0, 1])
@@ -184,12 +236,19 @@ class Arena:
         for body in (*self.wall_ids, self.table_id):
             p.changeDynamics(body, -1, lateralFriction=0.0)
         self.robot_id = p.loadURDF(robot_urdf_path(), [depth / 2, 0.0, BASE_HEIGHT_M])
-        joints = {p.getJointInfo(self.robot_id, j)[1].decode(): j for j in range(p.getNumJoints(self.robot_id))}
+        joints = {
+            p.getJointInfo(self.robot_id, j)[1].decode(): j
+            for j in range(p.getNumJoints(self.robot_id))
+        }
         self.wheel_joints = [joints["left_wheel_joint"], joints["right_wheel_joint"]]
         p.changeDynamics(self.robot_id, -1, lateralFriction=0.0)
         for caster in (joints["front_caster_joint"], joints["rear_caster_joint"]):
             p.changeDynamics(
-                self.robot_id, caster, lateralFriction=0.0, rollingFriction=0.0, spinningFriction=0.0
+                self.robot_id,
+                caster,
+                lateralFriction=0.0,
+                rollingFriction=0.0,
+                spinningFriction=0.0,
             )
         for j in self.wheel_joints:
             p.changeDynamics(self.robot_id, j, lateralFriction=self.config.wheel_friction)
@@ -227,27 +286,34 @@ class Arena:
     def apply(self, action: str) -> State:
         """Execute one control step of ``action`` and return the new state."""
         vl, vr = self._velocities[check_action(action)]
-        p = self.client
+        if self._client is None:
+            raise RuntimeError("the arena is closed")
         cfg = self.config
-        force = cfg.max_wheel_force
+        forces = (cfg.max_wheel_force, cfg.max_wheel_force)
         rid, joints = self.robot_id, self.wheel_joints
         ctrl = pybullet.VELOCITY_CONTROL
-        p.setJointMotorControlArray(rid, joints, ctrl, targetVelocities=(vl, vr), forces=(force, force))
-        step = p.stepSimulation
+        step = self._step
+        timed = PhysicsTimer.enabled
+        if timed:
+            t0 = time.perf_counter()
+        self._motors(rid, joints, ctrl, targetVelocities=(vl, vr), forces=forces)
         for _ in range(cfg.drive_substeps):
             step()
         if cfg.substeps > cfg.drive_substeps:
-            p.setJointMotorControlArray(
-                rid, joints, ctrl, targetVelocities=(0.0, 0.0), forces=(force, force)
-            )
+            self._motors(rid, joints, ctrl, targetVelocities=(0.0, 0.0), forces=forces)
             for _ in range(cfg.substeps - cfg.drive_substeps):
                 step()
+        if timed:
+            PhysicsTimer.seconds += time.perf_counter() - t0
+            PhysicsTimer.steps += 1
         return self.state
 
     @property
     def state(self) -> State:
         """Current state in paper units."""
-        pos, quat = self.client.getBasePositionAndOrientation(self.robot_id)
+        if self._client is None:
+            raise RuntimeError("the arena is closed")
+        pos, quat = self._pose(self.robot_id)
         qx, qy, qz, qw = quat
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         u = self.geometry.unit_m
@@ -271,7 +337,7 @@ class Arena:
         u = g.unit_m
         depth, wid = g.depth * u, g.width * u
         if height is None:
-            height = int(round(width * depth / wid))
+            height = round(width * depth / wid)
         p = self.client
         cx = depth / 2
         eye_h = 6.0
@@ -292,6 +358,7 @@ class Arena:
                 self._client.disconnect()
             finally:
                 self._client = None
+                self._step = self._motors = self._pose = None
 
     @property
     def closed(self) -> bool:

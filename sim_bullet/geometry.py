@@ -102,16 +102,29 @@ def table_clearance(x: float, y: float, geometry: ArenaGeometry = DEFAULT_GEOMET
     return math.hypot(dx, dy)
 
 
-def is_free(x: float, y: float, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> bool:
-    """Whether the robot's circular footprint centred at (x, y) overlaps no wall and no table."""
+#: States whose footprint overlaps a wall or the table by at most this much (units, 3 mm) are
+#: accepted by :func:`check_free`: physical contacts penetrate slightly (at most 0.07 units
+#: measured in 100,000 recorded steps), and recorded states must be valid reset targets.
+FREE_TOLERANCE = 0.1
+
+
+def clearance(x: float, y: float, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> float:
+    """Signed gap between the robot's footprint at (x, y) and the nearest wall or the table."""
     g = geometry
     r = g.robot_radius
-    eps = 1e-9
-    if not (r - eps <= x <= g.depth - r + eps):
-        return False
-    if not (abs(y) <= g.half_width - r + eps):
-        return False
-    return table_clearance(x, y, g) >= r - eps
+    return min(
+        x - r,
+        g.depth - r - x,
+        g.half_width - r - abs(y),
+        table_clearance(x, y, g) - r,
+    )
+
+
+def is_free(
+    x: float, y: float, geometry: ArenaGeometry = DEFAULT_GEOMETRY, tolerance: float = 0.0
+) -> bool:
+    """Whether the footprint at (x, y) overlaps no wall and no table (by more than tolerance)."""
+    return clearance(x, y, geometry) >= -tolerance - 1e-9
 
 
 def check_free(state: object, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> State:
@@ -124,13 +137,14 @@ def check_free(state: object, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> Sta
         a wall or the table.
     """
     s = check_in_arena(state, geometry)
-    if not is_free(s.x, s.y, geometry):
+    if not is_free(s.x, s.y, geometry, FREE_TOLERANCE):
         g = geometry
         r = g.robot_radius
         raise ValueError(
             f"state {tuple(s)!r} is outside the robot's free space; expected "
             f"{r} <= x <= {g.depth - r}, |y| <= {g.half_width - r} and at least {r} units "
-            f"from the table (x <= {g.table_depth}, |y| <= {g.table_half_width})"
+            f"from the table (x <= {g.table_depth}, |y| <= {g.table_half_width}), "
+            f"up to {FREE_TOLERANCE} units of overlap tolerated"
         )
     return s
 
@@ -195,6 +209,15 @@ def vision_frame(
     return wall_frame(s, nearest_wall(s, geometry), geometry)
 
 
+def vision_frame_unchecked(
+    state: State, behaviour: str | None, geometry: ArenaGeometry = DEFAULT_GEOMETRY
+) -> tuple[float, float, float]:
+    """:func:`vision_frame` without input validation (for trusted states in hot loops)."""
+    if behaviour == "pick" or behaviour == "lift":
+        return (min(state.x, geometry.depth / 2.0), state.y, state.phi)
+    return wall_frame(state, nearest_wall(state, geometry), geometry)
+
+
 def target_polar(state: State, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> tuple[float, float]:
     """Distance to the target and its bearing in the robot's view (positive = to the right)."""
     dx = geometry.target_x - state.x
@@ -212,9 +235,7 @@ def target_in_view(state: State, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> 
     return abs(bearing) <= geometry.fov_half_angle and dist <= geometry.view_range
 
 
-def step_kinematics(
-    state: State, action: str, step: float = 0.9, turn: float = 0.1
-) -> State:
+def step_kinematics(state: State, action: str, step: float = 0.9, turn: float = 0.1) -> State:
     """DESIGN kinematics without collisions: forward/backward 0.9 along the heading, turn 0.1."""
     x, y, phi = state
     if action == "forward":

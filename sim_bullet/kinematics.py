@@ -12,7 +12,14 @@ from __future__ import annotations
 
 import math
 
-from .geometry import DEFAULT_GEOMETRY, ArenaGeometry, check_free, is_free, step_kinematics
+from .geometry import (
+    DEFAULT_GEOMETRY,
+    ArenaGeometry,
+    check_free,
+    clearance,
+    is_free,
+    step_kinematics,
+)
 from .vocabulary import State, check_action
 
 NOMINAL_STEP = 0.9
@@ -30,12 +37,17 @@ def kinematic_step(
     new = step_kinematics(state, action, step, turn)
     if action in ("right", "left") or is_free(new.x, new.y, geometry):
         return new, False
-    # Bisection for the largest free fraction of the move (the start state is free).
+    # A start that already overlaps slightly (a state recorded from the physics) may move as
+    # long as it does not go deeper; otherwise the move stops at contact.
+    floor = min(0.0, clearance(state.x, state.y, geometry))
+    if clearance(new.x, new.y, geometry) >= floor:
+        return new, False
+    # Bisection for the largest admissible fraction of the move (the start is admissible).
     lo, hi = 0.0, 1.0
     dx, dy = new.x - state.x, new.y - state.y
     for _ in range(30):
         mid = 0.5 * (lo + hi)
-        if is_free(state.x + mid * dx, state.y + mid * dy, geometry):
+        if clearance(state.x + mid * dx, state.y + mid * dy, geometry) >= floor:
             lo = mid
         else:
             hi = mid

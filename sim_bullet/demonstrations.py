@@ -1,0 +1,432 @@
+"""Recording the teacher's demonstrations: the table the network learns from.
+
+The stream is cut into fixed segments of ``segment_steps`` control steps. Segment ``i`` is
+seeded by ``numpy.random.SeedSequence(seed, spawn_key=(i,))``, starts fresh (a new arena, a
+'go' episode from a random start state) and finishes the episode running when it reaches its
+quota; the table is the concatenation of the segments, truncated to ``n_steps`` rows. The split
+never depends on the number of worker processes, so the result is bit-identical for any
+``workers``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ._cache import (
+    SCHEMA_VERSION,
+    atomic_write,
+    config_hash,
+    file_sha256,
+    package_version,
+    resolve_cache_dir,
+    write_json_atomic,
+)
+from .arena import Arena, ArenaConfig
+from .docking import DockingPolicy, load_or_train_docking
+from .geometry import vision_frame_unchecked
+from .kinematics import KinematicTwin
+from .teacher import Teacher, TeacherConfig
+from .vocabulary import ACTION_INDEX, ACTIONS, BEHAVIOURS
+
+logger = logging.getLogger(__name__)
+
+COLUMNS: tuple[str, ...] = (
+    "episode",
+    "step",
+    "behaviour",
+    "x",
+    "y",
+    "phi",
+    "vision_x",
+    "vision_y",
+    "vision_phi",
+    "action",
+    "direction_change",
+)
+MODES: tuple[str, ...] = ("jump", "continue")
+BACKENDS: tuple[str, ...] = ("bullet", "twin")
+_B_INDEX = {b: i for i, b in enumerate(BEHAVIOURS)}
+
+
+@dataclass(frozen=True)
+class DemonstrationConfig:
+    """Everything that determines a demonstration table (all of it enters the cache key).
+
+    Parameters
+    ----------
+    n_steps : int
+        Number of rows (control steps).
+    seed : int
+        Root seed of the segment streams.
+    mode : {'jump', 'continue'}
+        'jump': at a change of behaviour the robot is re-placed at a random start state of the
+        next behaviour (as the authors did); 'continue': it goes on from where it is.
+    segment_steps : int
+        Steps per independently seeded segment.
+    backend : {'bullet', 'twin'}
+        PyBullet physics (default) or the kinematic twin.
+    teacher : TeacherConfig
+        ``go_end='auto'`` is resolved here: 'leave_front' in jump mode, 'pick_zone' in
+        continue mode.
+    arena : ArenaConfig
+    """
+
+    n_steps: int
+    seed: int
+    mode: str = "jump"
+    segment_steps: int = 2000
+    backend: str = "bullet"
+    teacher: TeacherConfig = field(default_factory=TeacherConfig)
+    arena: ArenaConfig = field(default_factory=ArenaConfig)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_steps, bool) or not isinstance(self.n_steps, int | np.integer):
+            raise ValueError(f"n_steps={self.n_steps!r}; expected a positive integer")
+        if self.n_steps < 1:
+            raise ValueError(f"n_steps={self.n_steps!r}; expected a positive integer")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer):
+            raise ValueError(f"seed={self.seed!r}; expected a non-negative integer")
+        if self.seed < 0:
+            raise ValueError(f"seed={self.seed!r}; expected a non-negative integer")
+        if self.mode not in MODES:
+            raise ValueError(f"mode={self.mode!r}; expected one of {MODES}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend={self.backend!r}; expected one of {BACKENDS}")
+        if self.mode in MODES and self.teacher.go_end == "auto":
+            go_end = "leave_front" if self.mode == "jump" else "pick_zone"
+            object.__setattr__(self, "teacher", replace(self.teacher, go_end=go_end))
+        if self.teacher.go_end == "leave_front" and self.mode != "jump":
+            raise ValueError(
+                "go_end='leave_front' needs mode='jump' ('pick' cannot start where 'go' ends)"
+            )
+        if not (isinstance(self.segment_steps, int) and self.segment_steps >= 1):
+            raise ValueError(f"segment_steps={self.segment_steps!r}; expected an integer >= 1")
+
+    @property
+    def n_segments(self) -> int:
+        """Number of segments."""
+        return math.ceil(self.n_steps / self.segment_steps)
+
+    def key(self) -> dict[str, Any]:
+        """The cache key (JSON-serialisable)."""
+        d = asdict(self)
+        d["n_steps"] = int(self.n_steps)
+        d["seed"] = int(self.seed)
+        d["arena"] = self.arena.as_dict()
+        d["teacher"] = self.teacher.as_dict()
+        return {
+            "kind": "demonstrations",
+            "schema": SCHEMA_VERSION,
+            "version": package_version(),
+            **d,
+        }
+
+
+# ---------------------------------------------------------------------------- one segment
+def run_segment(
+    cfg: DemonstrationConfig,
+    index: int,
+    quota: int,
+    docking_policy: DockingPolicy | None = None,
+) -> dict[str, np.ndarray]:
+    """Run segment ``index`` until at least ``quota`` steps and the end of that episode."""
+    rng = np.random.default_rng(np.random.SeedSequence(int(cfg.seed), spawn_key=(int(index),)))
+    teacher = Teacher(cfg.teacher, cfg.arena.geometry, docking_policy=docking_policy)
+    geom = cfg.arena.geometry
+    emb = Arena(cfg.arena) if cfg.backend == "bullet" else KinematicTwin(geometry=geom)
+    cols: dict[str, list] = {
+        k: [] for k in ("ep", "step", "b", "x", "y", "phi", "vx", "vy", "vp", "a")
+    }
+    ep_, st_, b_, x_, y_, p_ = (
+        cols["ep"],
+        cols["step"],
+        cols["b"],
+        cols["x"],
+        cols["y"],
+        cols["phi"],
+    )
+    vx_, vy_, vp_, a_ = cols["vx"], cols["vy"], cols["vp"], cols["a"]
+    try:
+        behaviour = "go"
+        state = emb.reset(teacher.sample_start_state(behaviour, rng))
+        episode = 0
+        rows = 0
+        policies = {
+            "go": teacher.go_action,
+            "pick": teacher.pick_action,
+            "lift": teacher.lift_action,
+        }
+        while rows < quota:
+            policy = policies[behaviour]
+            bi = _B_INDEX[behaviour]
+            steps = 0
+            while True:
+                action = policy(state)
+                vis = vision_frame_unchecked(state, behaviour, geom)
+                ep_.append(episode)
+                st_.append(steps)
+                b_.append(bi)
+                x_.append(state.x)
+                y_.append(state.y)
+                p_.append(state.phi)
+                vx_.append(vis[0])
+                vy_.append(vis[1])
+                vp_.append(vis[2])
+                a_.append(ACTION_INDEX[action])
+                state = emb.apply(action)
+                steps += 1
+                status = teacher.end_status(behaviour, state, steps)
+                if status is not None:
+                    break
+            rows += steps
+            episode += 1
+            behaviour = teacher.next_behaviour(behaviour, status)
+            if cfg.mode == "jump":
+                state = emb.reset(teacher.sample_start_state(behaviour, rng))
+    finally:
+        emb.close()
+    return {
+        "episode": np.asarray(ep_, dtype=np.int64),
+        "step": np.asarray(st_, dtype=np.int64),
+        "behaviour": np.asarray(b_, dtype=np.int8),
+        "x": np.asarray(x_, dtype=np.float64),
+        "y": np.asarray(y_, dtype=np.float64),
+        "phi": np.asarray(p_, dtype=np.float64),
+        "vision_x": np.asarray(vx_, dtype=np.float64),
+        "vision_y": np.asarray(vy_, dtype=np.float64),
+        "vision_phi": np.asarray(vp_, dtype=np.float64),
+        "action": np.asarray(a_, dtype=np.int8),
+    }
+
+
+def _assemble(cfg: DemonstrationConfig, segments: list[dict[str, np.ndarray]]) -> pd.DataFrame:
+    offset = 0
+    parts = []
+    for seg in segments:
+        seg = dict(seg)
+        seg["episode"] = seg["episode"] + offset
+        offset = int(seg["episode"][-1]) + 1
+        parts.append(seg)
+    cat = {k: np.concatenate([p[k] for p in parts])[: cfg.n_steps] for k in parts[0]}
+    act = cat["action"]
+    change = np.zeros(len(act), dtype=bool)
+    change[1:] = act[1:] != act[:-1]
+    df = pd.DataFrame(
+        {
+            "episode": cat["episode"],
+            "step": cat["step"],
+            "behaviour": np.asarray(BEHAVIOURS, dtype=object)[cat["behaviour"]],
+            "x": cat["x"],
+            "y": cat["y"],
+            "phi": cat["phi"],
+            "vision_x": cat["vision_x"],
+            "vision_y": cat["vision_y"],
+            "vision_phi": cat["vision_phi"],
+            "action": np.asarray(ACTIONS, dtype=object)[act],
+            "direction_change": change,
+        },
+        columns=list(COLUMNS),
+    )
+    return df
+
+
+def _attrs(cfg: DemonstrationConfig, key_hash: str) -> dict[str, Any]:
+    g = cfg.arena.geometry
+    return {
+        "arena_units": {
+            "unit_m": g.unit_m,
+            "depth": g.depth,
+            "width": g.width,
+            "description": "1 unit = 3 cm; x from the front wall, y lateral (y<0 right), phi rad",
+        },
+        "seed": int(cfg.seed),
+        "mode": cfg.mode,
+        "backend": cfg.backend,
+        "package_version": package_version(),
+        "schema_version": SCHEMA_VERSION,
+        "config_hash": key_hash,
+        "n_steps": int(cfg.n_steps),
+        "segment_steps": int(cfg.segment_steps),
+        "pick_controller": cfg.teacher.pick_controller,
+    }
+
+
+def generate(
+    cfg: DemonstrationConfig,
+    *,
+    workers: int = 1,
+    progress: bool = True,
+    docking_policy: DockingPolicy | None = None,
+    cache_dir: str | os.PathLike[str] | None = None,
+    cache: bool = True,
+) -> pd.DataFrame:
+    """Generate the table for ``cfg`` (no table cache; see :func:`record_demonstrations`)."""
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers={workers!r}; expected an integer >= 1")
+    if cfg.teacher.pick_controller == "actor_critic" and docking_policy is None:
+        docking_policy = load_or_train_docking(
+            cfg.teacher.docking, cfg.arena.geometry, cache_dir=cache_dir, cache=cache
+        )
+    quotas = [
+        min(cfg.segment_steps, cfg.n_steps - i * cfg.segment_steps) for i in range(cfg.n_segments)
+    ]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=cfg.n_steps, desc=f"demonstrations ({cfg.mode})", unit="step")
+    segments: list[dict[str, np.ndarray]] = []
+    try:
+        if workers == 1 or cfg.n_segments == 1:
+            for i, q in enumerate(quotas):
+                segments.append(run_segment(cfg, i, q, docking_policy))
+                if bar is not None:
+                    bar.update(q)
+        else:
+            # 'spawn': fresh interpreters (safe with threads and open clients in the parent).
+            ctx = multiprocessing.get_context("spawn")
+            n = len(quotas)
+            with ProcessPoolExecutor(max_workers=min(workers, n), mp_context=ctx) as pool:
+                results = pool.map(run_segment, [cfg] * n, range(n), quotas, [docking_policy] * n)
+                for q, seg in zip(quotas, results, strict=True):
+                    segments.append(seg)
+                    if bar is not None:
+                        bar.update(q)
+    finally:
+        if bar is not None:
+            bar.close()
+    df = _assemble(cfg, segments)
+    key_hash = config_hash(cfg.key())
+    df.attrs.update(_attrs(cfg, key_hash))
+    return df
+
+
+# ---------------------------------------------------------------------------- cache
+def demonstration_cache_path(cfg: DemonstrationConfig, cache_dir=None) -> Path:
+    """Parquet path of the cached table for ``cfg``."""
+    return (
+        resolve_cache_dir(cache_dir) / "demonstrations" / f"demos-{config_hash(cfg.key())}.parquet"
+    )
+
+
+def write_demonstrations(df: pd.DataFrame, path: str | os.PathLike[str]) -> None:
+    """Write a table to Parquet atomically, keeping ``df.attrs`` in the file's metadata.
+
+    ``pandas.read_parquet`` gives the columns back; the metadata is under the schema key
+    ``mirror_analysis`` (JSON).
+    """
+    atomic_write(Path(path), lambda p: _write_parquet(p, df))
+
+
+def _write_parquet(path: Path, df: pd.DataFrame) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    meta = dict(table.schema.metadata or {})
+    meta[b"mirror_analysis"] = json.dumps(df.attrs, sort_keys=True).encode()
+    pq.write_table(table.replace_schema_metadata(meta), path)
+
+
+def _read_cached(path: Path, cfg: DemonstrationConfig) -> pd.DataFrame:
+    import pyarrow.parquet as pq
+
+    sidecar = path.with_suffix(".json")
+    md = json.loads(sidecar.read_text())
+    key_hash = config_hash(cfg.key())
+    if md.get("config_hash") != key_hash:
+        raise ValueError("sidecar configuration hash does not match")
+    if md.get("sha256") != file_sha256(path):
+        raise ValueError("file checksum does not match its sidecar")
+    table = pq.read_table(path)
+    attrs = json.loads(table.schema.metadata[b"mirror_analysis"])
+    if attrs.get("config_hash") != key_hash:
+        raise ValueError("embedded configuration hash does not match")
+    df = table.to_pandas()
+    if tuple(df.columns) != COLUMNS or len(df) != cfg.n_steps:
+        raise ValueError("columns or row count do not match")
+    df.attrs.clear()
+    df.attrs.update(attrs)
+    return df
+
+
+def record_demonstrations(
+    n_steps: int,
+    *,
+    seed: int,
+    mode: str = "jump",
+    workers: int = 1,
+    cache_dir: str | os.PathLike[str] | None = None,
+    cache: bool = True,
+    progress: bool = True,
+    teacher_config: TeacherConfig | None = None,
+    arena_config: ArenaConfig | None = None,
+    segment_steps: int = 2000,
+    backend: str = "bullet",
+) -> pd.DataFrame:
+    """Record ``n_steps`` control steps of the teacher looping go -> pick -> lift -> go.
+
+    Parameters
+    ----------
+    n_steps : int
+        Rows of the table.
+    seed : int
+        Root seed; the same seed gives a bit-identical table whatever ``workers``.
+    mode : {'jump', 'continue'}
+        Re-place the robot at random at a change of behaviour, or continue physically.
+    workers : int
+        Worker processes (``concurrent.futures.ProcessPoolExecutor``, spawn context; one
+        physics client each). The result does not depend on it.
+    cache_dir : path, optional
+        Cache root (default ``$MIRROR_ANALYSIS_CACHE`` or ``~/.cache/mirror-analysis``).
+    cache : bool
+        Read and write the Parquet cache (keyed by the hash of the whole configuration).
+    progress : bool
+        Show a tqdm progress bar.
+    teacher_config, arena_config : optional
+        Teacher and physics configuration (default: the documented defaults).
+    segment_steps : int
+        Steps per independently seeded segment.
+    backend : {'bullet', 'twin'}
+        PyBullet (default) or the kinematic twin.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COLUMNS`; metadata in ``df.attrs``.
+    """
+    cfg = DemonstrationConfig(
+        n_steps=n_steps,
+        seed=seed,
+        mode=mode,
+        segment_steps=segment_steps,
+        backend=backend,
+        teacher=teacher_config if teacher_config is not None else TeacherConfig(),
+        arena=arena_config if arena_config is not None else ArenaConfig(),
+    )
+    if not cache:  # the docking learner's own cache stays in use
+        return generate(cfg, workers=workers, progress=progress, cache_dir=cache_dir)
+    path = demonstration_cache_path(cfg, cache_dir)
+    sidecar = path.with_suffix(".json")
+    if path.exists() or sidecar.exists():
+        try:
+            return _read_cached(path, cfg)
+        except Exception as exc:  # any failure to validate: rebuild, never use
+            logger.warning("demonstration cache %s is invalid (%s); rebuilding", path, exc)
+    df = generate(cfg, workers=workers, progress=progress, cache_dir=cache_dir, cache=True)
+    atomic_write(path, lambda p: _write_parquet(p, df))
+    write_json_atomic(
+        sidecar, {"config_hash": df.attrs["config_hash"], "sha256": file_sha256(path), **cfg.key()}
+    )
+    return df

@@ -1,0 +1,203 @@
+"""Demonstration tables: schema, loop, determinism across workers, cache integrity."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import logging
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sim_bullet import COLUMNS, TeacherConfig, record_demonstrations, vision_frame
+from sim_bullet.demonstrations import DemonstrationConfig, demonstration_cache_path
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    root = tmp_path_factory.getbasetemp() / "sim-cache"
+    old = os.environ.get("MIRROR_ANALYSIS_CACHE")
+    os.environ["MIRROR_ANALYSIS_CACHE"] = str(root)
+    yield root
+    if old is None:
+        os.environ.pop("MIRROR_ANALYSIS_CACHE", None)
+    else:
+        os.environ["MIRROR_ANALYSIS_CACHE"] = old
+
+
+@pytest.fixture(scope="module")
+def jump_df() -> pd.DataFrame:
+    return record_demonstrations(3000, seed=7, mode="jump", cache=False, progress=False)
+
+
+@pytest.fixture(scope="module")
+def cont_df() -> pd.DataFrame:
+    return record_demonstrations(3000, seed=7, mode="continue", cache=False, progress=False)
+
+
+def test_schema_and_dtypes(jump_df: pd.DataFrame) -> None:
+    df = jump_df
+    assert tuple(df.columns) == COLUMNS
+    assert len(df) == 3000
+    assert df["episode"].dtype == np.int64 and df["step"].dtype == np.int64
+    for c in ("x", "y", "phi", "vision_x", "vision_y", "vision_phi"):
+        assert df[c].dtype == np.float64
+    assert df["direction_change"].dtype == bool
+    assert set(df["behaviour"]) == {"go", "pick", "lift"}
+    assert set(df["action"]) <= {"forward", "backward", "right", "left"}
+    json.dumps(df.attrs)  # JSON-serialisable metadata
+    for k in ("arena_units", "seed", "mode", "package_version", "config_hash", "n_steps"):
+        assert k in df.attrs
+    assert df.attrs["seed"] == 7 and df.attrs["mode"] == "jump" and df.attrs["n_steps"] == 3000
+
+
+def test_episodes_and_steps(jump_df: pd.DataFrame) -> None:
+    df = jump_df
+    ep = df["episode"].to_numpy()
+    assert ep[0] == 0 and np.all(np.diff(ep) >= 0) and np.all(np.diff(ep) <= 1)
+    for _, g in df.groupby("episode"):
+        assert g["step"].tolist() == list(range(len(g)))
+        assert g["behaviour"].nunique() == 1
+
+
+def test_direction_change_flag(jump_df: pd.DataFrame) -> None:
+    a = jump_df["action"].to_numpy()
+    expected = np.r_[False, a[1:] != a[:-1]]
+    np.testing.assert_array_equal(jump_df["direction_change"].to_numpy(), expected)
+    assert jump_df["direction_change"].any()
+
+
+def test_vision_columns_are_the_vision_frame(jump_df: pd.DataFrame) -> None:
+    for row in jump_df.sample(200, random_state=0).itertuples():
+        v = vision_frame((row.x, row.y, row.phi), row.behaviour)
+        assert (row.vision_x, row.vision_y, row.vision_phi) == pytest.approx(v)
+
+
+@pytest.mark.parametrize("name", ["jump_df", "cont_df"])
+def test_loop_order_in_recording(name: str, request: pytest.FixtureRequest) -> None:
+    df = request.getfixturevalue(name)
+    seq = df.groupby("episode")["behaviour"].first().tolist()
+    allowed = {("go", "pick"), ("go", "go"), ("pick", "lift"), ("pick", "go"), ("lift", "go")}
+    assert seq[0] == "go"
+    assert all(pair in allowed for pair in itertools.pairwise(seq))
+    assert ("pick", "lift") in set(itertools.pairwise(seq))
+
+
+def test_continue_mode_is_physically_continuous(cont_df: pd.DataFrame) -> None:
+    # Within a segment (2000 steps) consecutive states are one control step apart.
+    d = np.hypot(np.diff(cont_df["x"][:2000]), np.diff(cont_df["y"][:2000]))
+    assert d.max() < 0.95
+
+
+def test_jump_mode_replaces_at_behaviour_changes(jump_df: pd.DataFrame) -> None:
+    d = np.hypot(np.diff(jump_df["x"]), np.diff(jump_df["y"]))
+    new_ep = np.diff(jump_df["episode"].to_numpy()) == 1
+    assert d[~new_ep].max() < 0.95
+    assert d[new_ep].max() > 2.0
+
+
+def test_behaviour_lengths_and_actions(jump_df: pd.DataFrame) -> None:
+    lengths = jump_df.groupby("episode").agg(b=("behaviour", "first"), n=("step", "size"))
+    full = lengths.iloc[:-1]  # the last episode may be truncated
+    assert (full[full.b == "lift"].n == 40).all()
+    assert 5 <= full[full.b == "pick"].n.mean() <= 40
+    freq = jump_df.groupby("behaviour")["action"].value_counts(normalize=True)
+    assert freq["lift"]["backward"] > 0.2
+    assert freq["go"]["forward"] > 0.5
+    assert "backward" not in freq["go"]
+
+
+def test_same_seed_identical_with_1_and_2_workers() -> None:
+    kw = {"seed": 3, "mode": "jump", "cache": False, "progress": False, "segment_steps": 500}
+    one = record_demonstrations(2600, workers=1, **kw)
+    two = record_demonstrations(2600, workers=2, **kw)
+    pd.testing.assert_frame_equal(one, two, check_exact=True)
+    assert one.attrs == two.attrs
+    other = record_demonstrations(2600, workers=1, **{**kw, "seed": 4})
+    assert not one[["x", "y"]].equals(other[["x", "y"]])
+
+
+def test_prefix_consistency() -> None:
+    kw = {"seed": 5, "cache": False, "progress": False, "segment_steps": 400, "backend": "twin"}
+    short = record_demonstrations(700, **kw)
+    long = record_demonstrations(1500, **kw)
+    pd.testing.assert_frame_equal(short, long.iloc[:700].reset_index(drop=True), check_exact=True)
+
+
+def test_cache_roundtrip_and_corruption(
+    _isolated_cache: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    # The session cache root holds the trained docking learner; the table's entry is new.
+    kw = {"seed": 2, "progress": False, "cache_dir": _isolated_cache, "backend": "twin"}
+    first = record_demonstrations(800, **kw)
+    cfg = DemonstrationConfig(n_steps=800, seed=2, backend="twin")
+    path = demonstration_cache_path(cfg, _isolated_cache)
+    assert path.exists() and path.with_suffix(".json").exists()
+    assert not list(path.parent.glob("*.tmp"))  # atomic write leaves no temporary
+    cached = record_demonstrations(800, **kw)
+    pd.testing.assert_frame_equal(first, cached, check_exact=True)
+    assert cached.attrs == first.attrs
+    # 1) garbage bytes: read fails -> warning and rebuild
+    path.write_bytes(b"PAR1 garbage")
+    with caplog.at_level(logging.WARNING, logger="sim_bullet.demonstrations"):
+        rebuilt = record_demonstrations(800, **kw)
+    assert any("invalid" in r.getMessage() for r in caplog.records)
+    pd.testing.assert_frame_equal(first, rebuilt, check_exact=True)
+    # 2) a valid parquet file with altered content: checksum mismatch -> rebuild
+    caplog.clear()
+    tampered = first.copy()
+    tampered.loc[0, "x"] += 1.0
+    tampered.to_parquet(path)
+    with caplog.at_level(logging.WARNING, logger="sim_bullet.demonstrations"):
+        rebuilt = record_demonstrations(800, **kw)
+    assert any("checksum" in r.getMessage() for r in caplog.records)
+    assert rebuilt.loc[0, "x"] == first.loc[0, "x"]
+
+
+def test_cache_key_depends_on_configuration(tmp_path: Path) -> None:
+    a = DemonstrationConfig(n_steps=100, seed=1)
+    b = DemonstrationConfig(n_steps=100, seed=1, teacher=TeacherConfig(lift_steps=30))
+    c = DemonstrationConfig(n_steps=100, seed=1, mode="continue")
+    paths = {demonstration_cache_path(x, tmp_path) for x in (a, b, c)}
+    assert len(paths) == 3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"n_steps": 0, "seed": 1}, "n_steps"),
+        ({"n_steps": 10, "seed": -1}, "seed"),
+        ({"n_steps": 10, "seed": 1, "mode": "teleport"}, "mode"),
+        ({"n_steps": 10, "seed": 1, "backend": "mujoco"}, "backend"),
+        (
+            {
+                "n_steps": 10,
+                "seed": 1,
+                "mode": "continue",
+                "teacher_config": TeacherConfig(go_end="leave_front"),
+            },
+            "leave_front",
+        ),
+    ],
+)
+def test_bad_arguments(kwargs: dict, match: str) -> None:
+    n = kwargs.pop("n_steps")
+    with pytest.raises(ValueError, match=match):
+        record_demonstrations(n, cache=False, progress=False, **kwargs)
+
+
+def test_bad_workers() -> None:
+    with pytest.raises(ValueError, match="workers"):
+        record_demonstrations(10, seed=1, workers=0, cache=False, progress=False)
+
+
+@pytest.mark.slow
+def test_workers_identical_on_a_larger_table() -> None:
+    kw = {"seed": 11, "mode": "continue", "cache": False, "progress": False}
+    one = record_demonstrations(20_000, workers=1, **kw)
+    two = record_demonstrations(20_000, workers=2, **kw)
+    pd.testing.assert_frame_equal(one, two, check_exact=True)
