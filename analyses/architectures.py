@@ -116,11 +116,15 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     units = units.drop(columns=["seed"], errors="ignore")
     d = words[words["measure"] == "differs"].set_index("model")["mean"]
     consistency = bias.groupby("model")["mean"].mean()
+
+    def pct(model: str) -> str:
+        return f"{d.get(model, np.nan):.0%}"
+
     interpretation = (
-        f"In a fixed visual state the word changes the chosen action in {d.get('hierarchy', np.nan):.0%} "
-        f"of states for the hierarchy, {d.get('one-step HM', np.nan):.0%} for the one-step HM and "
-        f"{d.get('one-step SOM', np.nan):.0%} for the one-step SOM. The one-step HM's word effect "
-        f"on the motor units points the same way across situations (direction consistency "
+        f"In a fixed visual state the word changes the chosen action in {pct('hierarchy')} of "
+        f"states for the hierarchy, {pct('one-step HM')} for the one-step HM and "
+        f"{pct('one-step SOM')} for the one-step SOM. The one-step HM's word effect on the motor "
+        "units points the same way across situations (direction consistency "
         f"{consistency.get('one-step HM', np.nan):.2f}, 1 = identical in every state) against "
         f"{consistency.get('hierarchy', np.nan):.2f} for the hierarchy: the paper's "
         "situation-independent language bias, measured."

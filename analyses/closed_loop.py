@@ -50,9 +50,8 @@ def success(teacher, behaviour: str, status: str, final) -> bool:
 
 def run_episodes(subject: Subject) -> tuple[pd.DataFrame, pd.DataFrame]:
     from sim_bullet import BulletEmbodiment
-    from sim_bullet.teacher import default_teacher
 
-    teacher = default_teacher()
+    teacher = subject.teacher
     net = subject.network
     rng = subject.rng("closed-loop")
     episodes, paths = [], []

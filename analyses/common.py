@@ -206,7 +206,7 @@ class Subject:
             seed=derived_seed(self.seed, stream),
             mode=self.config.mode,
             workers=self.demo_workers,
-            cache_dir=self.cache_dir / "demonstrations",
+            cache_dir=self.cache_dir,
             progress=self.progress,
         )
 
@@ -246,12 +246,28 @@ class Subject:
     def onestep_hm(self) -> OneStepHM:
         return self._train(OneStepHM, "onestep-hm")
 
+    @property
+    def teacher(self) -> Any:
+        """The teacher exactly as configured for this subject's demonstrations."""
+        return teacher_for(self.config.mode, self.cache_dir)
+
     def rng(self, stream: str) -> np.random.Generator:
         return np.random.default_rng(derived_seed(self.seed, stream))
 
     def result_path(self, name: str) -> Path:
         key = key_of(name, self.config.to_dict(), self.seed, mirror_analysis.__version__)
         return self.cache_dir / "results" / f"{name}-{key}.parquet"
+
+
+@functools.cache
+def teacher_for(mode: str, cache_dir: Path) -> Any:
+    """The demonstrations' teacher for ``mode`` (its 'go' end condition depends on it),
+    with the docking learner from the same cache as the demonstrations."""
+    from sim_bullet import DemonstrationConfig
+    from sim_bullet.teacher import Teacher
+
+    config = DemonstrationConfig(n_steps=1, seed=0, mode=mode).teacher
+    return Teacher(config, cache_dir=cache_dir)
 
 
 # -- engines --------------------------------------------------------------------------------

@@ -30,6 +30,7 @@ from .common import (
     default_cache_dir,
     reproduce_config,
     run_seeds,
+    teacher_for,
 )
 from .report import Report, check_writable
 
@@ -99,6 +100,7 @@ def run(
         progress=progress and not parallel,
     )
     t0 = time.perf_counter()
+    teacher_for(config.mode, cache)  # trains the docking learner once, before any worker
     results = run_seeds(job, seeds, workers=workers, scheduler=scheduler)
     frames = {key: pd.concat([r[key] for r in results], ignore_index=True) for key in results[0]}
     report = Report(out)

@@ -77,9 +77,14 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     late = by_step[by_step["step_in_behaviour"] >= EARLY_STEPS]["accuracy"].mean()
     overall = summary.set_index("behaviour").loc["all"]
     wide = confusion_wide(conf).reset_index()
+    interval = (
+        f"95 % interval over seeds {overall['ci_low']:.1%} - {overall['ci_high']:.1%}"
+        if overall["n"] > 1
+        else "one seed, so no interval"
+    )
     interpretation = (
-        f"Overall {overall['mean']:.1%} of held-out steps are recognised (95 % interval over "
-        f"seeds {overall['ci_low']:.1%} - {overall['ci_high']:.1%}; chance is 33 %). In the "
+        f"Overall {overall['mean']:.1%} of held-out steps are recognised ({interval}; chance "
+        f"is 33 %). In the "
         f"first {EARLY_STEPS} steps of a behaviour accuracy is {early:.1%}, later {late:.1%}: "
         + (
             "early steps are the more ambiguous ones, as the paper says."

@@ -25,9 +25,8 @@ TITLE = "Performance: Table 1"
 def sample_states(subject: Subject) -> pd.DataFrame:
     """``table1_steps`` random states per behaviour with the teacher's action in each."""
     from sim_bullet import vision_frame
-    from sim_bullet.teacher import default_teacher
 
-    teacher = default_teacher()
+    teacher = subject.teacher
     rng = subject.rng("table1")
     rows = []
     for behaviour in WORDS:

@@ -11,85 +11,77 @@ seeds run as separate processes instead. Results therefore never depend on a thr
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
-
 import numba
 import numpy as np
 
 
-@functools.cache
-def _hm_kernel(dtype: str) -> Callable[..., None]:
-    ZERO = np.dtype(dtype).type(0.0)
-    ONE = np.dtype(dtype).type(1.0)
-
-    @numba.njit(fastmath=True, boundscheck=False, nogil=True)
-    def kernel(W_bu, W_td, Z, idx, scale, codes, sv, beta, n_sparse, eta, eps, decay, err):
-        # Two passes over the weights per sample instead of five: a row of W_td is updated
-        # as soon as its reconstruction error is known, and a row of W_bu, once its sleep
-        # update is done, already gives the next sample's wake input. Each row's arithmetic
-        # is exactly that of HMArea.wake_step / sleep_step.
-        n_h, n_in = W_bu.shape
-        n_t = idx.shape[0]
-        a = np.empty(n_h, W_bu.dtype)
-        r = np.empty(n_h, W_bu.dtype)
-        r_s = np.zeros(n_h, W_bu.dtype)
-        z_s = np.empty(n_in, W_bu.dtype)
-        if n_t > 0:
-            z0 = Z[idx[0]]
-            for j in range(n_h):
-                s = ZERO
-                for i in range(n_in):
-                    s += W_bu[j, i] * z0[i]
-                a[j] = s
-        for t in range(n_t):
-            z = Z[idx[t]]
-            # wake: r = f(W_bu z); z~ = W_td r; Eq. 1 with decay, then rectification
-            for j in range(n_h):
-                r[j] = ONE / (ONE + n_sparse * np.exp(-beta * a[j]))
-            rate = eta * scale[idx[t]]
-            total = 0.0
+@numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
+def _hm_kernel(W_bu, W_td, Z, idx, scale, codes, sv, beta, n_sparse, eta, eps, decay, err):
+    # Two passes over the weights per sample instead of five: a row of W_td is updated
+    # as soon as its reconstruction error is known, and a row of W_bu, once its sleep
+    # update is done, already gives the next sample's wake input. Each row's arithmetic
+    # is exactly that of HMArea.wake_step / sleep_step.
+    ZERO = W_bu.dtype.type(0.0)
+    ONE = W_bu.dtype.type(1.0)
+    n_h, n_in = W_bu.shape
+    n_t = idx.shape[0]
+    a = np.empty(n_h, W_bu.dtype)
+    r = np.empty(n_h, W_bu.dtype)
+    r_s = np.zeros(n_h, W_bu.dtype)
+    z_s = np.empty(n_in, W_bu.dtype)
+    if n_t > 0:
+        z0 = Z[idx[0]]
+        for j in range(n_h):
+            s = ZERO
             for i in range(n_in):
-                s = ZERO
-                for j in range(n_h):
-                    s += W_td[i, j] * r[j]
-                ei = z[i] - s
-                total += float(ei) * float(ei)
-                for j in range(n_h):
-                    w = W_td[i, j]
-                    w = w + rate * (ei * r[j] - decay * w)
-                    W_td[i, j] = w if w > ZERO else ZERO
-            err[t] = total
-            # sleep: z^s = W_td r^s; r~^s = f(W_bu z^s); Eq. 2 with decay, then rectification
-            for i in range(n_in):
-                z_s[i] = ZERO
-            for k in range(codes.shape[1]):
-                u = codes[t, k]
-                if u >= 0:
-                    r_s[u] = sv
-                    for i in range(n_in):
-                        z_s[i] += W_td[i, u] * sv
-            has_next = t + 1 < n_t
-            z_next = Z[idx[t + 1]] if has_next else z
+                s += W_bu[j, i] * z0[i]
+            a[j] = s
+    for t in range(n_t):
+        z = Z[idx[t]]
+        # wake: r = f(W_bu z); z~ = W_td r; Eq. 1 with decay, then rectification
+        for j in range(n_h):
+            r[j] = ONE / (ONE + n_sparse * np.exp(-beta * a[j]))
+        rate = eta * scale[idx[t]]
+        total = 0.0
+        for i in range(n_in):
+            s = ZERO
             for j in range(n_h):
-                s = ZERO
+                s += W_td[i, j] * r[j]
+            ei = z[i] - s
+            total += float(ei) * float(ei)
+            for j in range(n_h):
+                w = W_td[i, j]
+                w = w + rate * (ei * r[j] - decay * w)
+                W_td[i, j] = w if w > ZERO else ZERO
+        err[t] = total
+        # sleep: z^s = W_td r^s; r~^s = f(W_bu z^s); Eq. 2 with decay, then rectification
+        for i in range(n_in):
+            z_s[i] = ZERO
+        for k in range(codes.shape[1]):
+            u = codes[t, k]
+            if u >= 0:
+                r_s[u] = sv
                 for i in range(n_in):
-                    s += W_bu[j, i] * z_s[i]
-                d = r_s[j] - ONE / (ONE + n_sparse * np.exp(-beta * s))
-                s_next = ZERO
-                for i in range(n_in):
-                    w = W_bu[j, i]
-                    w = w + eps * (d * z_s[i] - decay * w)
-                    w = w if w > ZERO else ZERO
-                    W_bu[j, i] = w
-                    s_next += w * z_next[i]
-                a[j] = s_next
-            for k in range(codes.shape[1]):
-                u = codes[t, k]
-                if u >= 0:
-                    r_s[u] = ZERO
-
-    return kernel
+                    z_s[i] += W_td[i, u] * sv
+        has_next = t + 1 < n_t
+        z_next = Z[idx[t + 1]] if has_next else z
+        for j in range(n_h):
+            s = ZERO
+            for i in range(n_in):
+                s += W_bu[j, i] * z_s[i]
+            d = r_s[j] - ONE / (ONE + n_sparse * np.exp(-beta * s))
+            s_next = ZERO
+            for i in range(n_in):
+                w = W_bu[j, i]
+                w = w + eps * (d * z_s[i] - decay * w)
+                w = w if w > ZERO else ZERO
+                W_bu[j, i] = w
+                s_next += w * z_next[i]
+            a[j] = s_next
+        for k in range(codes.shape[1]):
+            u = codes[t, k]
+            if u >= 0:
+                r_s[u] = ZERO
 
 
 def hm_train_chunk(
@@ -113,7 +105,7 @@ def hm_train_chunk(
     sleep codes as padded unit indices (:func:`mirror_analysis.hm.sleep_code_indices`).
     """
     t = W_bu.dtype.type
-    _hm_kernel(W_bu.dtype.name)(
+    _hm_kernel(
         W_bu,
         W_td,
         Z,
@@ -130,7 +122,7 @@ def hm_train_chunk(
     )
 
 
-@numba.njit(fastmath=True, boundscheck=False, nogil=True)
+@numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
 def _distances(W, x, out):
     n, m = W.shape
     for k in range(n):
@@ -141,7 +133,7 @@ def _distances(W, x, out):
         out[k] = s
 
 
-@numba.njit(fastmath=True, boundscheck=False, nogil=True)
+@numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
 def _som_kernel(W, I, idx, sigmas, alpha, n_cols, log_cutoff, winners):
     n, m = W.shape
     n_rows = n // n_cols

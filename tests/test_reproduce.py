@@ -1,0 +1,173 @@
+"""The reproduction pipeline: end to end, caching, resume, engines, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from analyses import common, pipeline, table1
+from analyses.common import CacheVersionError, ReproduceConfig, reproduce_config, run_seeds
+from mirror_analysis import NetworkConfig, TrainingConfig
+from mirror_analysis.config import HMConfig, SOMConfig
+
+
+def tiny_config(seeds: int = 1) -> ReproduceConfig:
+    net = NetworkConfig(
+        hm=HMConfig(n_rows=10, n_cols=10),
+        som=SOMConfig(n_rows=8, n_cols=8),
+        training=TrainingConfig(hm_samples=3000, som_samples=3000),
+    )
+    return ReproduceConfig(
+        preset="quick",
+        seeds=seeds,
+        demo_steps=2500,
+        test_steps=500,
+        table1_steps=30,
+        closed_loop_episodes=1,
+        network=net,
+    )
+
+
+ENGINE_EXPERIMENTS = ("training", "recognition", "table1")
+
+
+def run_job(config: ReproduceConfig, cache: Path, seeds, **engine):
+    import functools
+
+    job = functools.partial(
+        pipeline.seed_job,
+        config=config,
+        cache_dir=common.check_cache(cache),
+        names=ENGINE_EXPERIMENTS,
+        demo_workers=1,
+        progress=False,
+    )
+    return run_seeds(job, list(seeds), **engine)
+
+
+def assert_same(a: list[dict], b: list[dict]) -> None:
+    assert len(a) == len(b)
+    for ra, rb in zip(a, b, strict=True):
+        assert set(ra) == set(rb)
+        for key in ra:
+            if key != "timings":
+                pd.testing.assert_frame_equal(ra[key], rb[key], check_exact=True)
+
+
+def test_quick_preset_end_to_end_writes_the_whole_report(tmp_path):
+    out = tmp_path / "report"
+    summary = pipeline.run(
+        reproduce_config("quick"), out=out, cache_dir=tmp_path / "cache", progress=False
+    )
+    check_report(out, summary)
+
+
+def check_report(out: Path, summary: dict) -> None:
+    for name in ("README.md", "summary.json", *(f"{s}.md" for s in pipeline.SECTIONS)):
+        assert (out / name).stat().st_size > 0, name
+    for fig in (
+        "fig1_go_trajectories",
+        "fig3_input_codes",
+        "fig4a_motor_fields",
+        "fig4b_som_fields",
+        "fig5_recognition_sequence",
+        "fig6_performance_sequence",
+        "table1",
+        "recognition_confusion",
+    ):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 1000, fig
+    t1 = pd.read_csv(out / "tables" / "table1_errors.csv")
+    assert list(t1.columns) == ["behaviour", "mean", "ci_low", "ci_high", "sd", "n"]
+    assert set(t1["behaviour"]) == {"go", "pick", "lift"}
+    assert t1["mean"].between(0, summary["config"]["table1_steps"]).all()
+    acc = pd.read_csv(out / "tables" / "recognition_accuracy.csv")
+    assert acc["mean"].between(0, 1).all() and acc["mean"].notna().all()
+    loop = pd.read_csv(out / "tables" / "closed_loop_success.csv")
+    assert loop["mean_success"].between(0, 1).all()
+    meta = json.loads((out / "summary.json").read_text())
+    assert meta["config_hash"] == summary["config_hash"] and "pybullet" in meta["versions"]
+    assert all(math.isfinite(v) for v in meta["stage_seconds_summed_over_seeds"].values())
+    assert "Table 1" in (out / "README.md").read_text()
+
+
+def test_tiny_run_end_to_end_then_from_cache(tmp_path):
+    cache, out = tmp_path / "cache", tmp_path / "report"
+    cfg = tiny_config()
+    first = pipeline.run(cfg, out=out, cache_dir=cache, progress=False)
+    check_report(out, first)
+    files = {p: p.stat().st_mtime_ns for p in cache.rglob("*") if p.is_file()}
+    second = pipeline.run(cfg, out=out, cache_dir=cache, progress=False)
+    assert {p: p.stat().st_mtime_ns for p in cache.rglob("*") if p.is_file()} == files
+    same = json.dumps(second["results"], sort_keys=True, default=str)
+    assert same == json.dumps(first["results"], sort_keys=True, default=str)
+    assert second["stage_seconds_summed_over_seeds"]["train hierarchy"] < 2.0
+
+
+def test_an_interrupted_run_resumes_from_the_finished_stages(tmp_path, monkeypatch):
+    cache, out = tmp_path / "cache", tmp_path / "report"
+    cfg = tiny_config()
+
+    def boom(subject):
+        raise KeyboardInterrupt("interrupted during Table 1")
+
+    monkeypatch.setattr(table1, "per_seed", boom)
+    with pytest.raises(KeyboardInterrupt):
+        pipeline.run(cfg, out=out, cache_dir=cache, progress=False)
+    assert not (out / "README.md").exists()  # nothing half-written
+    done = {p: p.stat().st_mtime_ns for p in cache.rglob("*.npz")}
+    assert any("hierarchy" in p.name for p in done)
+    monkeypatch.undo()
+    pipeline.run(cfg, out=out, cache_dir=cache, progress=False)
+    assert {p: p.stat().st_mtime_ns for p in done} == done  # models were not retrained
+    assert (out / "table1.md").exists()
+
+
+def test_seeds_give_identical_results_with_1_and_2_workers_and_on_dask(tmp_path):
+    from distributed import Client, LocalCluster
+
+    cfg = tiny_config(seeds=2)
+    serial = run_job(cfg, tmp_path / "a", [0, 1], workers=1)
+    joblib = run_job(cfg, tmp_path / "b", [0, 1], workers=2)
+    assert_same(serial, joblib)
+    assert not serial[0]["table1_steps"].equals(serial[1]["table1_steps"])  # seeds differ
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        dask = run_job(cfg, tmp_path / "c", [0, 1], scheduler=client)
+    assert_same(serial, dask)
+
+
+def test_bad_input_is_refused_before_any_work(tmp_path):
+    with pytest.raises(ValueError, match="unknown preset 'fast'"):
+        reproduce_config("fast")
+    with pytest.raises(ValueError, match="seeds must be an integer >= 1"):
+        reproduce_config("quick", seeds=0)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(PermissionError, match="cannot write the report"):
+        pipeline.run(tiny_config(), out=blocker / "report", cache_dir=tmp_path / "cache")
+    old = tmp_path / "old-cache"
+    old.mkdir()
+    (old / "manifest.json").write_text(
+        json.dumps({"format": common.CACHE_FORMAT, "schema": 1, "package_version": "0.0.1"})
+    )
+    out = tmp_path / "never"
+    with pytest.raises(CacheVersionError, match=r"written by mirror-analysis-cache 0\.0\.1"):
+        pipeline.run(tiny_config(), out=out, cache_dir=old)
+    assert not (out / "README.md").exists()
+    with pytest.raises(ValueError, match="unknown experiment"):
+        pipeline.run(tiny_config(), out=out, only=["tables"], cache_dir=tmp_path / "c2")
+
+
+def test_cli_reports_errors_cleanly(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        pipeline.cli_main(["--preset", "nope", "--out", str(tmp_path)], prog="reproduce")
+    assert exc.value.code == 2
+    assert "unknown preset 'nope'" in capsys.readouterr().err
