@@ -55,3 +55,26 @@ def check_choice(value: object, name: str, choices: Iterable[str]) -> str:
     if not isinstance(value, str) or value not in options:
         raise ValueError(f"unknown {name} {value!r}; expected one of {options}")
     return value
+
+
+def check_int(value: object, name: str, *, minimum: int = 1) -> int:
+    """Refuse anything but an integer >= ``minimum`` (booleans included)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def as_batch(value: object, name: str, width: int) -> tuple[np.ndarray, bool]:
+    """``(width,)`` or ``(n, width)`` as a 2-D array, and whether it was a single row."""
+    arr = as_float_array(value, name)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != width:
+        raise ValueError(f"{name} must have shape ({width},) or (n, {width}), got {arr.shape}")
+    return np.atleast_2d(arr), arr.ndim == 1
+
+
+def as_rows(value: object, name: str, width: int, n: int) -> np.ndarray:
+    """One row for all ``n`` samples or one row each, as an ``(n, width)`` array."""
+    arr = np.atleast_2d(as_float_array(value, name))
+    if arr.shape[-1] != width or arr.ndim != 2 or len(arr) not in (1, n):
+        raise ValueError(f"{name} must have shape ({width},) or ({n}, {width}), got {arr.shape}")
+    return np.broadcast_to(arr, (n, width))

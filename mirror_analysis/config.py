@@ -16,16 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import check_choice, check_positive
+from ._validation import check_choice, check_int, check_positive
 
 ENGINES = ("numba", "numpy")
 DTYPES = ("float32", "float64")
-
-
-def _check_int(value: object, name: str, *, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 def _check_range(value: tuple[float, float], name: str) -> tuple[float, float]:
@@ -61,7 +55,7 @@ class CodeConfig:
 
     def __post_init__(self) -> None:
         for name in ("n_x", "n_y", "n_phi"):
-            _check_int(getattr(self, name), name, minimum=2)
+            check_int(getattr(self, name), name, minimum=2)
         for name in (
             "sigma_x",
             "sigma_y",
@@ -93,15 +87,15 @@ class HMConfig:
     sleep_sigma: float = 1.0
 
     def __post_init__(self) -> None:
-        _check_int(self.n_rows, "n_rows")
-        _check_int(self.n_cols, "n_cols")
+        check_int(self.n_rows, "n_rows")
+        check_int(self.n_cols, "n_cols")
         for name in ("beta", "n_sparse", "eta", "epsilon", "sleep_value", "sleep_sigma"):
             check_positive(getattr(self, name), name)
         for name in ("decay", "init_scale"):
             check_positive(getattr(self, name), name, allow_zero=True)
         check_positive(self.direction_change_boost, "direction_change_boost")
         if self.sleep_draws is not None:
-            _check_int(self.sleep_draws, "sleep_draws")
+            check_int(self.sleep_draws, "sleep_draws")
 
     @property
     def n_units(self) -> int:
@@ -130,8 +124,8 @@ class SOMConfig:
     neighbourhood_cutoff: float = 1e-9
 
     def __post_init__(self) -> None:
-        _check_int(self.n_rows, "n_rows")
-        _check_int(self.n_cols, "n_cols")
+        check_int(self.n_rows, "n_rows")
+        check_int(self.n_cols, "n_cols")
         check_positive(self.alpha, "alpha")
         check_positive(self.init_scale, "init_scale", allow_zero=True)
         cutoff = float(self.neighbourhood_cutoff)
@@ -181,9 +175,9 @@ class TrainingConfig:
     chunk_size: int = 4096
 
     def __post_init__(self) -> None:
-        _check_int(self.hm_samples, "hm_samples")
-        _check_int(self.som_samples, "som_samples")
-        _check_int(self.chunk_size, "chunk_size")
+        check_int(self.hm_samples, "hm_samples")
+        check_int(self.som_samples, "som_samples")
+        check_int(self.chunk_size, "chunk_size")
         check_choice(self.engine, "engine", ENGINES)
         check_choice(self.dtype, "dtype", DTYPES)
 
@@ -207,7 +201,7 @@ class NetworkConfig:
         ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} must be a {cls.__name__}, got {getattr(self, name)!r}")
-        _check_int(self.seed, "seed", minimum=0)
+        check_int(self.seed, "seed", minimum=0)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable dictionary (tuples become lists)."""

@@ -17,7 +17,7 @@ from importlib import resources
 
 import numpy as np
 
-from ._validation import as_float_array, check_choice, check_positive
+from ._validation import as_float_array, as_rows, check_choice, check_positive
 from .config import CodeConfig
 from .layout import N_LANGUAGE, N_MOTOR, N_PHONEME_FEATURES, N_PHONEME_ROWS
 
@@ -278,3 +278,31 @@ def decode_word(language: np.ndarray, config: CodeConfig = _DEFAULT_CODES) -> st
     idx = np.argmin(word_distances(language, config), axis=-1)
     names = np.asarray(WORDS, dtype=object)[idx]
     return str(names) if np.ndim(idx) == 0 else names
+
+
+def _are_names(value: object) -> bool:
+    if isinstance(value, str):
+        return True
+    return (
+        isinstance(value, (list, tuple, np.ndarray))
+        and len(value) > 0
+        and all(isinstance(v, str) for v in value)
+    )
+
+
+def motor_rows(
+    motor: str | list[str] | np.ndarray, n: int, config: CodeConfig = _DEFAULT_CODES
+) -> np.ndarray:
+    """Motor input for ``n`` samples from action name(s) or motor codes, ``(n, 4)``."""
+    if _are_names(motor):
+        motor = encode_motor(motor, config)  # type: ignore[arg-type]
+    return as_rows(motor, "motor", N_MOTOR, n)
+
+
+def language_rows(
+    word: str | list[str] | np.ndarray, n: int, config: CodeConfig = _DEFAULT_CODES
+) -> np.ndarray:
+    """Language input for ``n`` samples from word(s) or language codes, ``(n, 80)``."""
+    if _are_names(word):
+        word = encode_word(word, config)  # type: ignore[arg-type]
+    return as_rows(word, "language", N_LANGUAGE, n)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import as_float_array, check_choice, check_positive
+from ._validation import as_float_array, check_choice, check_int, check_positive
 from .config import ENGINES, HMConfig
 from .kernels import hm_train_chunk
 from .progress import run_chunks
@@ -88,11 +88,7 @@ class HMArea:
         seed: int | np.random.SeedSequence = 0,
         dtype: str = "float32",
     ) -> None:
-        if isinstance(n_inputs, bool) or not isinstance(n_inputs, (int, np.integer)):
-            raise ValueError(f"n_inputs must be a positive integer, got {n_inputs!r}")
-        if n_inputs < 1:
-            raise ValueError(f"n_inputs must be a positive integer, got {n_inputs!r}")
-        self.n_inputs = int(n_inputs)
+        self.n_inputs = check_int(n_inputs, "n_inputs")
         self.config = config if config is not None else HMConfig()
         self.dtype = np.dtype(check_choice(dtype, "dtype", ("float32", "float64")))
         init_seq, sleep_seq = _seed_sequence(seed).spawn(2)

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from ._validation import as_float_array
+from ._validation import as_batch, as_float_array
 from .config import NetworkConfig
 from .encoding import (
     ACTIONS,
@@ -31,6 +31,8 @@ from .encoding import (
     encode_motor,
     encode_vision,
     encode_word,
+    language_rows,
+    motor_rows,
     word_distances,
 )
 from .hm import HMArea
@@ -212,34 +214,15 @@ class MirrorNetwork:
         return self
 
     # -- tests of the network ------------------------------------------------------------
-    def _vision(self, vision: object) -> tuple[np.ndarray, bool]:
-        v = as_float_array(vision, "vision")
-        if v.ndim not in (1, 2) or v.shape[-1] != self.layout.n_vision:
-            raise ValueError(
-                f"vision must have shape ({self.layout.n_vision},) or "
-                f"(n, {self.layout.n_vision}), got {v.shape}"
-            )
-        return np.atleast_2d(v), v.ndim == 1
-
-    def _rows(self, value: object, name: str, width: int, n: int) -> np.ndarray:
-        a = np.atleast_2d(as_float_array(value, name))
-        if a.shape[-1] != width or a.ndim != 2 or len(a) not in (1, n):
-            raise ValueError(f"{name} must have shape ({width},) or ({n}, {width}), got {a.shape}")
-        return np.broadcast_to(a, (n, width))
-
     def recognise(self, vision: np.ndarray, motor: np.ndarray | str) -> Recognition:
         """Recognition with language omitted: which word does the network report?
 
         ``vision`` is a code ``(96,)`` or ``(n, 96)``; ``motor`` a motor code (or action
         name[s]) for the same rows.
         """
-        v, single = self._vision(vision)
+        v, single = as_batch(vision, "vision", self.layout.n_vision)
         n = len(v)
-        if isinstance(motor, str) or (
-            isinstance(motor, (list, tuple)) and motor and isinstance(motor[0], str)
-        ):
-            motor = encode_motor(motor, self.config.codes)  # type: ignore[arg-type]
-        m = self._rows(motor, "motor", self.layout.n_motor, n)
+        m = motor_rows(motor, n, self.config.codes)
         r = self.hm.infer(np.concatenate([v, m], axis=1))
         i = np.concatenate([np.zeros((n, self.layout.n_language), dtype=r.dtype), r], axis=1)
         dist = self.som.distances(i)
@@ -264,13 +247,9 @@ class MirrorNetwork:
         ``vision`` is a code ``(96,)`` or ``(n, 96)``; ``word`` a word, a list of words or
         a language code ``(80,)``/``(n, 80)`` (e.g. zeros for a no-language control).
         """
-        v, single = self._vision(vision)
+        v, single = as_batch(vision, "vision", self.layout.n_vision)
         n = len(v)
-        if isinstance(word, str) or (
-            isinstance(word, (list, tuple)) and word and isinstance(word[0], str)
-        ):
-            word = encode_word(word, self.config.codes)  # type: ignore[arg-type]
-        lang = self._rows(word, "language", self.layout.n_language, n)
+        lang = language_rows(word, n, self.config.codes)
         z1 = np.concatenate([v, np.zeros((n, self.layout.n_motor))], axis=1)
         r1 = self.hm.infer(z1)
         dist = self.som.distances(np.concatenate([lang.astype(r1.dtype), r1], axis=1))

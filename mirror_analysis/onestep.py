@@ -25,14 +25,15 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
-from ._validation import as_float_array
+from ._validation import as_batch, as_float_array
 from .config import CodeConfig, NetworkConfig
 from .encoding import (
     ACTIONS,
     WORDS,
-    encode_motor,
     encode_vision,
     encode_word,
+    language_rows,
+    motor_rows,
     word_distances,
 )
 from .hm import HMArea
@@ -138,36 +139,17 @@ class _OneStepBase:
         lr_scale = as_float_array(codes.lr_scale, "lr_scale", shape=(n,))
         return np.concatenate([language, vision, motor], axis=1), lr_scale
 
-    def _vision(self, vision: object) -> tuple[np.ndarray, bool]:
-        v = as_float_array(vision, "vision")
-        if v.ndim not in (1, 2) or v.shape[-1] != self.layout.n_vision:
-            raise ValueError(
-                f"vision must have shape ({self.layout.n_vision},) or "
-                f"(n, {self.layout.n_vision}), got {v.shape}"
-            )
-        return np.atleast_2d(v), v.ndim == 1
-
-    def _rows(self, value: object, name: str, width: int, n: int) -> np.ndarray:
-        a = np.atleast_2d(as_float_array(value, name))
-        if a.shape[-1] != width or a.ndim != 2 or len(a) not in (1, n):
-            raise ValueError(f"{name} must have shape ({width},) or ({n}, {width}), got {a.shape}")
-        return np.broadcast_to(a, (n, width))
-
     def recognition_input(self, vision: object, motor: object) -> tuple[np.ndarray, bool]:
         """``[0, vision, motor]`` for recognition (``motor`` codes or action names)."""
-        v, single = self._vision(vision)
-        if _is_names(motor):
-            motor = encode_motor(motor, self.config.codes)  # type: ignore[arg-type]
-        m = self._rows(motor, "motor", self.layout.n_motor, len(v))
+        v, single = as_batch(vision, "vision", self.layout.n_vision)
+        m = motor_rows(motor, len(v), self.config.codes)
         zeros = np.zeros((len(v), self.layout.n_language))
         return np.concatenate([zeros, v, m], axis=1), single
 
     def performance_input(self, vision: object, word: object) -> tuple[np.ndarray, bool]:
         """``[word, vision, 0]`` for performance (``word`` names or language codes)."""
-        v, single = self._vision(vision)
-        if _is_names(word):
-            word = encode_word(word, self.config.codes)  # type: ignore[arg-type]
-        lang = self._rows(word, "language", self.layout.n_language, len(v))
+        v, single = as_batch(vision, "vision", self.layout.n_vision)
+        lang = language_rows(word, len(v), self.config.codes)
         zeros = np.zeros((len(v), self.layout.n_motor))
         return np.concatenate([lang, v, zeros], axis=1), single
 
@@ -220,16 +202,6 @@ class _OneStepBase:
             target[...] = arr
         model.is_fitted_ = bool(meta.get("is_fitted", False))
         return model
-
-
-def _is_names(value: object) -> bool:
-    if isinstance(value, str):
-        return True
-    return (
-        isinstance(value, (list, tuple, np.ndarray))
-        and len(value) > 0
-        and isinstance(value[0], str)
-    )
 
 
 def _encoder(config: NetworkConfig) -> MirrorNetwork:
@@ -523,7 +495,7 @@ def language_bias(
     """
     if not isinstance(model_hm, OneStepHM):
         raise ValueError(f"model_hm must be a OneStepHM, got {type(model_hm)!r}")
-    v, _ = model_hm._vision(vision_codes)
+    v, _ = as_batch(vision_codes, "vision", model_hm.layout.n_vision)
     lay = model_hm.layout
     W = model_hm.hm.W_bu.astype(np.float64)
     vision_drive = np.linalg.norm(v @ W[:, lay.vision].T, axis=1)

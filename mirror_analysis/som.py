@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ._validation import as_float_array, check_choice, check_positive
+from ._validation import as_float_array, check_choice, check_int, check_positive
 from .config import ENGINES, SOMConfig, validate_knots
 from .hm import _seed_sequence
 from .kernels import som_train_chunk
@@ -76,11 +76,7 @@ class SOMArea:
         seed: int | np.random.SeedSequence = 0,
         dtype: str = "float32",
     ) -> None:
-        if isinstance(n_inputs, bool) or not isinstance(n_inputs, (int, np.integer)):
-            raise ValueError(f"n_inputs must be a positive integer, got {n_inputs!r}")
-        if n_inputs < 1:
-            raise ValueError(f"n_inputs must be a positive integer, got {n_inputs!r}")
-        self.n_inputs = int(n_inputs)
+        self.n_inputs = check_int(n_inputs, "n_inputs")
         self.config = config if config is not None else SOMConfig()
         self.dtype = np.dtype(check_choice(dtype, "dtype", ("float32", "float64")))
         rng = np.random.default_rng(_seed_sequence(seed))
