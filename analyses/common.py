@@ -33,6 +33,8 @@ log = logging.getLogger("mirror_analysis.reproduce")
 
 CACHE_FORMAT = "mirror-analysis-cache"
 CACHE_SCHEMA = 1
+#: Bumped whenever an experiment's protocol changes, so cached results are recomputed.
+RESULTS_SCHEMA = 2
 DEFAULT_OUT = Path("reports")
 
 
@@ -198,7 +200,8 @@ class Subject:
     demo_workers: int = 1
     progress: bool = False
 
-    def _record(self, n_steps: int, stream: str) -> pd.DataFrame:
+    def record(self, n_steps: int, stream: str) -> pd.DataFrame:
+        """Demonstrations of the named seed stream (recorded once, then from the cache)."""
         from sim_bullet import record_demonstrations
 
         return record_demonstrations(
@@ -212,11 +215,11 @@ class Subject:
 
     @functools.cached_property
     def demonstrations(self) -> pd.DataFrame:
-        return self._record(self.config.demo_steps, "train")
+        return self.record(self.config.demo_steps, "train")
 
     @functools.cached_property
     def test_demonstrations(self) -> pd.DataFrame:
-        return self._record(self.config.test_steps, "test")
+        return self.record(self.config.test_steps, "test")
 
     def _model_path(self, kind: str) -> Path:
         key = key_of(
@@ -255,7 +258,9 @@ class Subject:
         return np.random.default_rng(derived_seed(self.seed, stream))
 
     def result_path(self, name: str) -> Path:
-        key = key_of(name, self.config.to_dict(), self.seed, mirror_analysis.__version__)
+        key = key_of(
+            name, self.config.to_dict(), self.seed, mirror_analysis.__version__, RESULTS_SCHEMA
+        )
         return self.cache_dir / "results" / f"{name}-{key}.parquet"
 
 

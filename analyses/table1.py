@@ -1,13 +1,15 @@
 """Performance, Table 1 protocol: 1000 steps per behaviour from random states of it.
 
-Each step: a random start state of the behaviour (``sim_bullet``'s start distributions), the
-teacher's action in that state, the student's action from the instruction and its own vision
-alone; errors are counted per motor unit as '-' (the teacher's unit wrongly inactive) and '+'
-(the student's unit wrongly active).
+Each step: a random state of the behaviour (drawn from states the teacher visits while
+performing it, in a demonstration stream the network never saw), the teacher's action in
+that state, and the student's action from the instruction and its own vision alone; errors
+are counted per motor unit as '-' (the teacher's unit wrongly inactive) and '+' (the
+student's unit wrongly active).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from mirror_analysis.encoding import WORDS
@@ -23,19 +25,28 @@ TITLE = "Performance: Table 1"
 
 
 def sample_states(subject: Subject) -> pd.DataFrame:
-    """``table1_steps`` random states per behaviour with the teacher's action in each."""
-    from sim_bullet import vision_frame
+    """``table1_steps`` random states of each behaviour, with the teacher's action in each.
 
-    teacher = subject.teacher
+    The states are drawn without replacement from a demonstration stream of its own (seed
+    stream ``'table1'``, never trained on), so they cover every phase of each behaviour
+    (e.g. both the backing-off and the turning phase of 'lift'), as the paper's error
+    profile requires ('lift' fails by a wrongly active 'backward'). The recorded action is
+    the teacher's deterministic policy in that state.
+    """
+    n = subject.config.table1_steps
+    pool = subject.record(max(5_000, 20 * n), "table1")
     rng = subject.rng("table1")
-    rows = []
+    parts = []
     for behaviour in WORDS:
-        for _ in range(subject.config.table1_steps):
-            s = teacher.sample_start_state(behaviour, rng)
-            vx, vy, vphi = vision_frame(s, behaviour)
-            rows.append((behaviour, s.x, s.y, s.phi, vx, vy, vphi, teacher.action(s, behaviour)))
-    cols = ["behaviour", "x", "y", "phi", "vision_x", "vision_y", "vision_phi", "teacher_action"]
-    return pd.DataFrame(rows, columns=cols)
+        rows = pool[pool["behaviour"] == behaviour]
+        if len(rows) < n:
+            raise ValueError(
+                f"the Table 1 pool holds {len(rows)} '{behaviour}' steps, fewer than {n}"
+            )
+        parts.append(rows.iloc[np.sort(rng.choice(len(rows), size=n, replace=False))])
+    out = pd.concat(parts, ignore_index=True)
+    cols = ["behaviour", "x", "y", "phi", "vision_x", "vision_y", "vision_phi", "action"]
+    return out[cols].rename(columns={"action": "teacher_action"})
 
 
 def states(subject: Subject) -> pd.DataFrame:
