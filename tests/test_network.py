@@ -212,4 +212,10 @@ def test_paper_scale_training_learns_the_toy_mapping():
     codes = net.encode_demonstrations(test)
     performed = net.perform(codes.vision, list(test["behaviour"])).action
     assert np.mean(performed == test["action"].to_numpy()) > 0.9
-    assert net.hm.reconstruction_error_[-1] < 0.05 * net.hm.reconstruction_error_[0]
+    z = np.concatenate([codes.vision, codes.motor], axis=1)
+
+    def held_out_error(hm) -> float:
+        return float(np.mean(np.sum((z - hm.reconstruct(hm.infer(z))) ** 2, axis=1)))
+
+    untrained = MirrorNetwork(preset("paper")).hm
+    assert held_out_error(net.hm) < 0.1 * held_out_error(untrained)
