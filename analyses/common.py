@@ -34,7 +34,9 @@ log = logging.getLogger("mirror_analysis.reproduce")
 CACHE_FORMAT = "mirror-analysis-cache"
 CACHE_SCHEMA = 1
 #: Bumped whenever an experiment's protocol changes, so cached results are recomputed.
-RESULTS_SCHEMA = 2
+RESULTS_SCHEMA = 3
+#: Bumped whenever a training algorithm's arithmetic changes, so cached models are retrained.
+MODELS_SCHEMA = 2
 DEFAULT_OUT = Path("reports")
 
 
@@ -227,6 +229,7 @@ class Subject:
             self.config.for_seed(self.seed).to_dict(),
             self.demonstrations.attrs.get("config_hash"),
             mirror_analysis.__version__,
+            MODELS_SCHEMA,
         )
         return self.cache_dir / "models" / f"{kind}-{key}.npz"
 

@@ -136,6 +136,8 @@ def _distances(W, x, out):
 @numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
 def _som_kernel(W, I, idx, sigmas, alpha, n_cols, log_cutoff, winners):
     n, m = W.shape
+    zero = W.dtype.type(0.0)
+    tiny = W.dtype.type(np.finfo(W.dtype).tiny)
     n_rows = n // n_cols
     d = np.empty(n, W.dtype)
     for t in range(idx.shape[0]):
@@ -166,7 +168,8 @@ def _som_kernel(W, I, idx, sigmas, alpha, n_cols, log_cutoff, winners):
                 k = row * n_cols + col
                 h = W.dtype.type(alpha * np.exp(-dist2 / two_s2))
                 for j in range(m):
-                    W[k, j] += h * (x[j] - W[k, j])
+                    v = W[k, j] + h * (x[j] - W[k, j])
+                    W[k, j] = v if abs(v) >= tiny else zero
 
 
 def som_train_chunk(

@@ -20,6 +20,17 @@ from .kernels import som_train_chunk
 from .progress import run_chunks
 
 
+def flush_subnormals(W: np.ndarray) -> None:
+    """Set weights smaller in magnitude than the dtype's smallest normal number to zero.
+
+    Weights onto inputs that are always zero (most language features) decay geometrically
+    toward 0 and would otherwise become subnormal floats, which x86 processors handle tens
+    of times slower. Flushing them (what a CPU's flush-to-zero mode does) changes no weight
+    by more than 1.2e-38 (float32) and keeps training at full speed.
+    """
+    W[np.abs(W) < np.finfo(W.dtype).tiny] = 0
+
+
 class SigmaSchedule:
     """A piecewise-linear neighbourhood-width schedule over the course of training.
 
@@ -142,8 +153,8 @@ class SOMArea:
     def update_step(self, i: np.ndarray, sigma: float, alpha: float | None = None) -> int:
         """One Kohonen step: find the winner, then dw_k = alpha T_{k,k'} (i - w_k).
 
-        Units whose T is below ``config.neighbourhood_cutoff`` are left unchanged.
-        Returns the winner.
+        Units whose T is below ``config.neighbourhood_cutoff`` are left unchanged, and
+        subnormal results are flushed to zero (:func:`flush_subnormals`). Returns the winner.
         """
         x = self._i(i)
         alpha = self.config.alpha if alpha is None else check_positive(alpha, "alpha")
@@ -152,6 +163,7 @@ class SOMArea:
         T[T < self.config.neighbourhood_cutoff] = 0.0
         h = (alpha * T).astype(self.dtype)
         self.W += h[:, None] * (x - self.W)
+        flush_subnormals(self.W)
         return k
 
     def activation(self, i: np.ndarray, sigma: float | None = None) -> np.ndarray:

@@ -136,3 +136,14 @@ def test_weights_that_do_not_match_the_grid_are_refused():
 def test_impossible_configurations_are_refused(changes):
     with pytest.raises(ValueError):
         SOMConfig(**changes)
+
+
+@pytest.mark.parametrize("engine", ["numpy", "numba"])
+def test_weights_decaying_to_zero_are_flushed_not_left_subnormal(engine):
+    som = SOMArea(2, SOMConfig(n_rows=2, n_cols=2, alpha=0.5, init_scale=0.0))
+    som.W[:, 0] = 2e-38  # normal float32, just above the smallest normal number
+    som.W[:, 1] = 1.0
+    x = np.tile([0.0, 1.0], (3, 1))  # feature 0 always silent: its weights decay toward 0
+    som.fit(x, SigmaSchedule(((0.0, 5.0), (1.0, 5.0))), engine=engine, progress=False)
+    assert np.all(som.W[:, 0] == 0.0)
+    assert np.all(som.W[:, 1] == 1.0)
