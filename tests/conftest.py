@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,3 +15,32 @@ TEST_SEED = 20050101
 def rng() -> np.random.Generator:
     """A freshly seeded generator, identical in every test that asks for it."""
     return np.random.default_rng(TEST_SEED)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """Keep every cache (docking learner, demonstrations) out of the user's home."""
+    root = tmp_path_factory.getbasetemp() / "cache"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MIRROR_ANALYSIS_CACHE", str(root))
+        yield root
+
+
+def tiny_network_config():
+    """A 12 x 12 HM / 10 x 10 SOM hierarchy trained on 8,000 examples per layer."""
+    from mirror_analysis import NetworkConfig, TrainingConfig
+    from mirror_analysis.config import HMConfig, SOMConfig
+
+    return NetworkConfig(
+        hm=HMConfig(n_rows=12, n_cols=12),
+        som=SOMConfig(n_rows=10, n_cols=10),
+        training=TrainingConfig(hm_samples=8000, som_samples=8000),
+    )
+
+
+def toy_pair(seed: int, n_test: int):
+    """4,000 training and ``n_test`` test rows of the toy stream, from one seed."""
+    from mirror_analysis.synthetic import toy_demonstrations
+
+    rng = np.random.default_rng(seed)
+    return toy_demonstrations(4000, rng), toy_demonstrations(n_test, rng)

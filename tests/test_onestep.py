@@ -7,9 +7,9 @@ from types import SimpleNamespace
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import tiny_network_config, toy_pair
 
 from mirror_analysis import MirrorNetwork, NetworkConfig
-from mirror_analysis.config import HMConfig, SOMConfig, TrainingConfig
 from mirror_analysis.encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
 from mirror_analysis.experiments import (
     recognition_steps,
@@ -29,19 +29,13 @@ from mirror_analysis.onestep import (
     units_per_word_situation,
     word_motor_effect,
 )
-from mirror_analysis.synthetic import toy_demonstrations
 
-TINY = NetworkConfig(
-    hm=HMConfig(n_rows=12, n_cols=12),
-    som=SOMConfig(n_rows=10, n_cols=10),
-    training=TrainingConfig(hm_samples=8000, som_samples=8000),
-)
+TINY = tiny_network_config()
 
 
 @pytest.fixture(scope="module")
 def toy():
-    rng = np.random.default_rng(3)
-    return toy_demonstrations(4000, rng), toy_demonstrations(300, rng)
+    return toy_pair(3, 300)
 
 
 @pytest.fixture(scope="module")

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Iterator
-from pathlib import Path
 
 import numpy as np
 import pybullet
@@ -13,20 +10,6 @@ import pytest
 
 from sim_bullet import Arena, ArenaConfig, BulletEmbodiment, KinematicTwin, State, robot_urdf_path
 from sim_bullet.calibration import measure, measure_step
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """Keep caches out of the user's home: one cache root per test session."""
-    root = tmp_path_factory.getbasetemp() / "sim-cache"
-    old = os.environ.get("MIRROR_ANALYSIS_CACHE")
-    os.environ["MIRROR_ANALYSIS_CACHE"] = str(root)
-    yield root
-    if old is None:
-        os.environ.pop("MIRROR_ANALYSIS_CACHE", None)
-    else:
-        os.environ["MIRROR_ANALYSIS_CACHE"] = old
-
 
 # Tolerances measured with `python -m sim_bullet.calibration --steps 4000` (docs/arena.md):
 # forward 0.9007 +- 0.0047 (range 0.890..0.910), turn 0.1001 +- 0.0056 (0.074..0.123),

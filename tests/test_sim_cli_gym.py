@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -12,18 +10,6 @@ import pytest
 
 from analyses.demonstrate import main
 from sim_bullet import COLUMNS, State
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    root = tmp_path_factory.getbasetemp() / "sim-cache"
-    old = os.environ.get("MIRROR_ANALYSIS_CACHE")
-    os.environ["MIRROR_ANALYSIS_CACHE"] = str(root)
-    yield root
-    if old is None:
-        os.environ.pop("MIRROR_ANALYSIS_CACHE", None)
-    else:
-        os.environ["MIRROR_ANALYSIS_CACHE"] = old
 
 
 def test_demonstrate_writes_parquet(tmp_path: Path, _isolated_cache: Path) -> None:

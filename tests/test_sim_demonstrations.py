@@ -5,8 +5,6 @@ from __future__ import annotations
 import itertools
 import json
 import logging
-import os
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -15,18 +13,6 @@ import pytest
 
 from sim_bullet import COLUMNS, TeacherConfig, record_demonstrations, vision_frame
 from sim_bullet.demonstrations import DemonstrationConfig, demonstration_cache_path
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    root = tmp_path_factory.getbasetemp() / "sim-cache"
-    old = os.environ.get("MIRROR_ANALYSIS_CACHE")
-    os.environ["MIRROR_ANALYSIS_CACHE"] = str(root)
-    yield root
-    if old is None:
-        os.environ.pop("MIRROR_ANALYSIS_CACHE", None)
-    else:
-        os.environ["MIRROR_ANALYSIS_CACHE"] = old
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -26,19 +24,6 @@ from sim_bullet import (
 )
 from sim_bullet.docking import docking_cache_paths, evaluate_twin
 from sim_bullet.geometry import DEFAULT_GEOMETRY, is_free, target_in_view, wall_frame
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
-    """Keep caches out of the user's home: one cache root per test session."""
-    root = tmp_path_factory.getbasetemp() / "sim-cache"
-    old = os.environ.get("MIRROR_ANALYSIS_CACHE")
-    os.environ["MIRROR_ANALYSIS_CACHE"] = str(root)
-    yield root
-    if old is None:
-        os.environ.pop("MIRROR_ANALYSIS_CACHE", None)
-    else:
-        os.environ["MIRROR_ANALYSIS_CACHE"] = old
 
 
 @pytest.fixture(scope="module")
