@@ -181,6 +181,11 @@ class TrainingConfig:
         check_choice(self.engine, "engine", ENGINES)
         check_choice(self.dtype, "dtype", DTYPES)
 
+    @property
+    def loop_options(self) -> dict[str, Any]:
+        """The keyword arguments every ``fit`` loop takes from this configuration."""
+        return {"engine": self.engine, "chunk_size": self.chunk_size}
+
 
 @dataclass(frozen=True)
 class NetworkConfig:

@@ -193,8 +193,7 @@ class MirrorNetwork:
             Z,
             lr_scale,
             n_samples=t.hm_samples,
-            engine=t.engine,
-            chunk_size=t.chunk_size,
+            **t.loop_options,
             progress=progress,
         )
         language = language.astype(self.som.dtype)
@@ -206,8 +205,7 @@ class MirrorNetwork:
         self.som.fit_stream(
             som_inputs,
             n_samples=t.som_samples,
-            engine=t.engine,
-            chunk_size=t.chunk_size,
+            **t.loop_options,
             progress=progress,
         )
         self.is_fitted_ = True

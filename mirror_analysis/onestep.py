@@ -241,8 +241,7 @@ class OneStepSOM(_OneStepBase):
         self.som.fit(
             I,
             n_samples=t.som_samples,
-            engine=t.engine,
-            chunk_size=t.chunk_size,
+            **t.loop_options,
             progress=progress,
         )
         self.is_fitted_ = True
@@ -311,8 +310,7 @@ class OneStepHM(_OneStepBase):
             Z,
             lr_scale,
             n_samples=t.hm_samples,
-            engine=t.engine,
-            chunk_size=t.chunk_size,
+            **t.loop_options,
             progress=progress,
         )
         self.is_fitted_ = True
