@@ -1,0 +1,237 @@
+"""Recordings of the trained hierarchy, like electrode recordings of a cortex.
+
+A :class:`Probe` names an area and a signal (Nengo style: probe targets are checked
+against what each area can record). :func:`record` drives the network through trials
+(episodes of demonstration steps) in any of the paper's conditions and the controls it
+lacks, and returns a :class:`Recording`: read-only arrays for speed and a long-form pandas
+DataFrame (``seed, area, signal, unit, row, col, condition, behaviour, action, episode,
+step, value``) for analysis.
+
+Conditions (DESIGN.md section 8):
+
+- ``observation``: recognition input, vision + the teacher's motor command, language silent;
+- ``execution``: performance input, vision + the instruction, motor silent (steps 1 and 2);
+- ``vision_only``: vision alone (motor and language silent);
+- ``language_only``: the instruction alone (vision and motor silent);
+- ``null``: every input silent, the baseline (f(0) = 1/65 on the HM area, not 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
+from .network import MirrorNetwork
+
+CONDITIONS = ("observation", "execution", "vision_only", "language_only", "null")
+
+#: What each condition lets each area record: (area, signal) pairs.
+PROBEABLE: dict[str, tuple[tuple[str, str], ...]] = {
+    "observation": (("HM", "r"), ("SOM", "distance"), ("SOM", "winner"), ("language", "top_down")),
+    "vision_only": (("HM", "r"), ("SOM", "distance"), ("SOM", "winner"), ("language", "top_down")),
+    "execution": (
+        ("HM", "r1"),
+        ("SOM", "distance"),
+        ("SOM", "winner"),
+        ("HM", "r2"),
+        ("motor", "output"),
+    ),
+    "language_only": (
+        ("HM", "r1"),
+        ("SOM", "distance"),
+        ("SOM", "winner"),
+        ("HM", "r2"),
+        ("motor", "output"),
+    ),
+    "null": (
+        ("HM", "r1"),
+        ("SOM", "distance"),
+        ("SOM", "winner"),
+        ("HM", "r2"),
+        ("motor", "output"),
+    ),
+}
+TRIAL_COLUMNS = ("episode", "step", "behaviour", "vision_x", "vision_y", "vision_phi", "action")
+
+
+@dataclass(frozen=True)
+class Probe:
+    """One recording target: ``area`` ('HM', 'SOM', 'language', 'motor') and ``signal``."""
+
+    area: str
+    signal: str
+
+    def check(self, condition: str) -> None:
+        """Refuse a target the condition cannot record, listing the valid ones."""
+        if condition not in PROBEABLE:
+            raise ValueError(f"unknown condition {condition!r}; expected one of {CONDITIONS}")
+        valid = PROBEABLE[condition]
+        if (self.area, self.signal) not in valid:
+            names = ", ".join(f"{a}.{s}" for a, s in valid)
+            raise ValueError(
+                f"probe {self.area}.{self.signal} cannot record in condition {condition!r}; "
+                f"valid targets: {names}"
+            )
+
+    @property
+    def name(self) -> str:
+        return f"{self.area}.{self.signal}"
+
+
+def _silent_inputs(net: MirrorNetwork, trials: pd.DataFrame, condition: str):
+    n = len(trials)
+    lay, codes = net.layout, net.config.codes
+    vision = encode_vision(
+        trials["vision_x"].to_numpy(float),
+        trials["vision_y"].to_numpy(float),
+        trials["vision_phi"].to_numpy(float),
+        codes,
+    )
+    if condition in ("language_only", "null"):
+        vision = np.zeros((n, lay.n_vision))
+    motor = encode_motor(list(trials["action"]), codes)
+    if condition != "observation":
+        motor = np.zeros((n, lay.n_motor))
+    language = encode_word(list(trials["behaviour"]), codes)
+    if condition not in ("execution", "language_only"):
+        language = np.zeros((n, lay.n_language))
+    return vision, motor, language
+
+
+def _signals(net: MirrorNetwork, trials: pd.DataFrame, condition: str) -> dict[str, np.ndarray]:
+    vision, motor, language = _silent_inputs(net, trials, condition)
+    if condition in ("observation", "vision_only"):
+        rec = net.recognise(vision, motor)
+        out = {
+            "HM.r": rec.hm_r,
+            "SOM.distance": rec.som_distance,
+            "SOM.winner": rec.som_winner,
+            "language.top_down": rec.language,
+        }
+    else:
+        perf = net.perform(vision, language)
+        out = {
+            "HM.r1": perf.hm_r1,
+            "SOM.distance": perf.som_distance,
+            "SOM.winner": perf.som_winner,
+            "HM.r2": perf.hm_r2,
+            "motor.output": perf.motor,
+        }
+    return {k: np.asarray(v, dtype=np.float32).reshape(len(trials), -1) for k, v in out.items()}
+
+
+@dataclass
+class Recording:
+    """What :func:`record` measured: arrays ``(condition, probe) -> (n_steps, n_units)``."""
+
+    seed: int
+    trials: pd.DataFrame
+    arrays: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
+    shapes: dict[str, tuple[int, int]] = field(default_factory=dict)
+
+    def to_frame(self, keys: Iterable[tuple[str, str]] | None = None) -> pd.DataFrame:
+        """The long-form table of the chosen (condition, probe) arrays (default: all)."""
+        parts = [self._long(c, p) for c, p in (keys or self.arrays)]
+        return pd.concat(parts, ignore_index=True)
+
+    def _long(self, condition: str, probe: str, categorical: bool = True) -> pd.DataFrame:
+        data = self.arrays[(condition, probe)]
+        n_steps, n_units = data.shape
+        cols = self.shapes.get(probe, (1, n_units))[1]
+        unit = np.tile(np.arange(n_units), n_steps)
+        area, signal = probe.split(".")
+        t = self.trials
+        frame = pd.DataFrame(
+            {
+                "seed": np.int32(self.seed),
+                "area": area,
+                "signal": signal,
+                "unit": unit.astype(np.int32),
+                "row": (unit // cols).astype(np.int16),
+                "col": (unit % cols).astype(np.int16),
+                "condition": condition,
+                "behaviour": np.repeat(t["behaviour"].to_numpy(), n_units),
+                "action": np.repeat(t["action"].to_numpy(), n_units),
+                "episode": np.repeat(t["episode"].to_numpy(), n_units).astype(np.int32),
+                "step": np.repeat(t["step"].to_numpy(), n_units).astype(np.int32),
+                "value": data.ravel(),
+            }
+        )
+        if categorical:
+            for col in ("area", "signal", "condition", "behaviour", "action"):
+                frame[col] = frame[col].astype("category")
+        return frame
+
+    def to_parquet(self, path: str) -> None:
+        """Stream the long-form table to Parquet, one (condition, probe) block at a time."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        from .modelfile import atomic_write_bytes
+
+        def write(fh) -> None:
+            writer = None
+            for key in self.arrays:
+                block = self._long(*key, categorical=False)
+                table = pa.Table.from_pandas(block, preserve_index=False)
+                writer = writer or pq.ParquetWriter(fh, table.schema)
+                writer.write_table(table)
+            if writer is not None:
+                writer.close()
+
+        atomic_write_bytes(path, write)
+
+
+def record(
+    net: MirrorNetwork,
+    trials: pd.DataFrame,
+    conditions: Sequence[str] = CONDITIONS,
+    probes: Sequence[Probe] | None = None,
+    *,
+    seed: int = 0,
+) -> Recording:
+    """Record ``probes`` (default: everything each condition offers) over ``trials``.
+
+    ``trials`` has one row per step: ``episode, step, behaviour, vision_x, vision_y,
+    vision_phi, action`` (the demonstration schema); ``seed`` labels the subject.
+    """
+    if not isinstance(trials, pd.DataFrame) or len(trials) == 0:
+        raise ValueError("trials must be a non-empty DataFrame of demonstration steps")
+    missing = [c for c in TRIAL_COLUMNS if c not in trials.columns]
+    if missing:
+        raise ValueError(f"trials lack columns {missing}; they have {list(trials.columns)}")
+    for col, choices in (("behaviour", WORDS), ("action", ACTIONS)):
+        bad = set(trials[col].astype(str)) - set(choices)
+        if bad:
+            raise ValueError(f"unknown {col} {sorted(bad)}; expected one of {choices}")
+    conditions = list(conditions)
+    if not conditions:
+        raise ValueError(f"no condition given; expected some of {CONDITIONS}")
+    for c in conditions:
+        if c not in CONDITIONS:
+            raise ValueError(f"unknown condition {c!r}; expected one of {CONDITIONS}")
+    hm, som = net.hm.grid_shape, net.som.grid_shape
+    shapes = {
+        "HM.r": hm,
+        "HM.r1": hm,
+        "HM.r2": hm,
+        "SOM.distance": som,
+        "SOM.winner": (1, 1),
+        "language.top_down": (4, 20),
+        "motor.output": (1, 4),
+    }
+    out = Recording(seed=seed, trials=trials.reset_index(drop=True), shapes=shapes)
+    for condition in conditions:
+        wanted = [Probe(a, s) for a, s in PROBEABLE[condition]] if probes is None else probes
+        for p in wanted:
+            p.check(condition)
+        signals = _signals(net, out.trials, condition)
+        for p in wanted:
+            arr = signals[p.name]
+            arr.setflags(write=False)
+            out.arrays[(condition, p.name)] = arr
+    return out

@@ -1,0 +1,101 @@
+"""Recordings: probe targets, conditions, arrays and the long-form table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import tiny_network_config, toy_pair
+
+from mirror_analysis import MirrorNetwork
+from mirror_analysis.encoding import encode_motor, encode_vision
+from mirror_analysis.probes import CONDITIONS, Probe, record
+
+
+@pytest.fixture(scope="module")
+def trained():
+    train, test = toy_pair(5, 60)
+    return MirrorNetwork(tiny_network_config()).fit(train, progress=False), test
+
+
+def test_probe_targets_are_checked_against_each_condition():
+    Probe("HM", "r2").check("execution")
+    with pytest.raises(ValueError, match=r"HM\.r2 cannot record in condition 'observation'"):
+        Probe("HM", "r2").check("observation")
+    with pytest.raises(ValueError, match=r"valid targets: HM\.r, SOM\.distance"):
+        Probe("V1", "spikes").check("observation")
+    with pytest.raises(ValueError, match="unknown condition 'sleep'"):
+        Probe("HM", "r").check("sleep")
+
+
+def test_recording_matches_the_network_and_is_read_only(trained):
+    net, trials = trained
+    rec = record(net, trials, seed=3)
+    assert {c for c, _ in rec.arrays} == set(CONDITIONS)
+    r = rec.arrays[("observation", "HM.r")]
+    assert r.shape == (60, 144) and not r.flags.writeable
+    vision = encode_vision(*(trials[c].to_numpy() for c in ("vision_x", "vision_y", "vision_phi")))
+    expected = net.recognise(vision, encode_motor(list(trials["action"])))
+    np.testing.assert_allclose(r, expected.hm_r, rtol=1e-6)
+    winners = rec.arrays[("observation", "SOM.winner")][:, 0].astype(int)
+    np.testing.assert_array_equal(winners, expected.som_winner)
+    # the null condition is the explicit baseline: f(0) = 1 / (1 + 64) on every HM unit
+    np.testing.assert_allclose(rec.arrays[("null", "HM.r1")], 1 / 65, rtol=1e-6)
+    # vision only differs from observation exactly by the silenced motor input
+    assert not np.allclose(rec.arrays[("vision_only", "HM.r")], r)
+
+
+def test_long_form_table_and_parquet_stream(trained, tmp_path):
+    net, trials = trained
+    rec = record(net, trials, conditions=["execution"], probes=[Probe("HM", "r1")], seed=2)
+    frame = rec.to_frame()
+    assert list(frame.columns) == [
+        "seed",
+        "area",
+        "signal",
+        "unit",
+        "row",
+        "col",
+        "condition",
+        "behaviour",
+        "action",
+        "episode",
+        "step",
+        "value",
+    ]
+    assert len(frame) == 60 * 144
+    k = 7 * 12 + 5  # row-major on the 12 x 12 sheet
+    row = frame[(frame["unit"] == k)].iloc[0]
+    assert (row["row"], row["col"]) == (7, 5)
+    np.testing.assert_allclose(
+        frame["value"].to_numpy().reshape(60, 144), rec.arrays[("execution", "HM.r1")]
+    )
+    path = tmp_path / "rec.parquet"
+    rec.to_parquet(str(path))
+    back = pd.read_parquet(path)
+    np.testing.assert_array_equal(back["value"].to_numpy(), frame["value"].to_numpy())
+    assert set(back["condition"]) == {"execution"} and (back["seed"] == 2).all()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"conditions": ["dreaming"]}, "unknown condition 'dreaming'"),
+        ({"conditions": []}, "no condition"),
+        ({"probes": [Probe("motor", "output")], "conditions": ["observation"]}, "cannot record"),
+    ],
+)
+def test_bad_recordings_are_refused(trained, kwargs, match):
+    net, trials = trained
+    with pytest.raises(ValueError, match=match):
+        record(net, trials, **kwargs)
+
+
+def test_bad_trials_are_refused(trained):
+    net, trials = trained
+    with pytest.raises(ValueError, match="non-empty"):
+        record(net, trials.iloc[:0])
+    with pytest.raises(ValueError, match="lack columns"):
+        record(net, trials.drop(columns="action"))
+    with pytest.raises(ValueError, match="unknown behaviour"):
+        record(net, trials.assign(behaviour="jump"))
