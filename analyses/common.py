@@ -15,7 +15,6 @@ import functools
 import hashlib
 import json
 import logging
-import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -132,10 +131,6 @@ def derived_seed(seed: int, stream: str) -> int:
 
 
 # -- the cache -----------------------------------------------------------------------------
-def default_cache_dir() -> Path:
-    return Path(os.environ.get("MIRROR_ANALYSIS_CACHE", Path.home() / ".cache" / "mirror-analysis"))
-
-
 def check_cache(cache_dir: Path) -> Path:
     """Create or check the cache folder's manifest; refuse one of another version."""
     cache_dir.mkdir(parents=True, exist_ok=True)

@@ -27,7 +27,6 @@ from .common import (
     ReproduceConfig,
     Subject,
     check_cache,
-    default_cache_dir,
     reproduce_config,
     run_seeds,
     teacher_for,
@@ -88,7 +87,9 @@ def run(
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     check_writable(out)
-    cache = check_cache(Path(cache_dir) if cache_dir is not None else default_cache_dir())
+    from sim_bullet import resolve_cache_dir
+
+    cache = check_cache(resolve_cache_dir(cache_dir))
     seeds = list(range(config.seeds))
     parallel = scheduler is not None or (workers > 1 and len(seeds) > 1)
     job = functools.partial(

@@ -29,31 +29,26 @@ from .network import MirrorNetwork
 
 CONDITIONS = ("observation", "execution", "vision_only", "language_only", "null")
 
-#: What each condition lets each area record: (area, signal) pairs.
+#: The targets of a recognition pass and of a performance pass: (area, signal) pairs.
+RECOGNITION_TARGETS = (
+    ("HM", "r"),
+    ("SOM", "distance"),
+    ("SOM", "winner"),
+    ("language", "top_down"),
+)
+PERFORMANCE_TARGETS = (
+    ("HM", "r1"),
+    ("SOM", "distance"),
+    ("SOM", "winner"),
+    ("HM", "r2"),
+    ("motor", "output"),
+)
+#: Conditions given as a recognition pass; all others are performance passes.
+RECOGNITION_CONDITIONS = ("observation", "vision_only")
+#: What each condition lets each area record.
 PROBEABLE: dict[str, tuple[tuple[str, str], ...]] = {
-    "observation": (("HM", "r"), ("SOM", "distance"), ("SOM", "winner"), ("language", "top_down")),
-    "vision_only": (("HM", "r"), ("SOM", "distance"), ("SOM", "winner"), ("language", "top_down")),
-    "execution": (
-        ("HM", "r1"),
-        ("SOM", "distance"),
-        ("SOM", "winner"),
-        ("HM", "r2"),
-        ("motor", "output"),
-    ),
-    "language_only": (
-        ("HM", "r1"),
-        ("SOM", "distance"),
-        ("SOM", "winner"),
-        ("HM", "r2"),
-        ("motor", "output"),
-    ),
-    "null": (
-        ("HM", "r1"),
-        ("SOM", "distance"),
-        ("SOM", "winner"),
-        ("HM", "r2"),
-        ("motor", "output"),
-    ),
+    c: RECOGNITION_TARGETS if c in RECOGNITION_CONDITIONS else PERFORMANCE_TARGETS
+    for c in CONDITIONS
 }
 TRIAL_COLUMNS = ("episode", "step", "behaviour", "vision_x", "vision_y", "vision_phi", "action")
 
@@ -104,23 +99,13 @@ def _silent_inputs(net: MirrorNetwork, trials: pd.DataFrame, condition: str):
 
 def _signals(net: MirrorNetwork, trials: pd.DataFrame, condition: str) -> dict[str, np.ndarray]:
     vision, motor, language = _silent_inputs(net, trials, condition)
-    if condition in ("observation", "vision_only"):
+    if condition in RECOGNITION_CONDITIONS:
         rec = net.recognise(vision, motor)
-        out = {
-            "HM.r": rec.hm_r,
-            "SOM.distance": rec.som_distance,
-            "SOM.winner": rec.som_winner,
-            "language.top_down": rec.language,
-        }
+        values = (rec.hm_r, rec.som_distance, rec.som_winner, rec.language)
     else:
         perf = net.perform(vision, language)
-        out = {
-            "HM.r1": perf.hm_r1,
-            "SOM.distance": perf.som_distance,
-            "SOM.winner": perf.som_winner,
-            "HM.r2": perf.hm_r2,
-            "motor.output": perf.motor,
-        }
+        values = (perf.hm_r1, perf.som_distance, perf.som_winner, perf.hm_r2, perf.motor)
+    out = {f"{a}.{s}": v for (a, s), v in zip(PROBEABLE[condition], values, strict=True)}
     return {k: np.asarray(v, dtype=np.float32).reshape(len(trials), -1) for k, v in out.items()}
 
 

@@ -192,7 +192,7 @@ class SOMArea:
         if len(I) == 0:
             raise ValueError("I has no samples")
         return self.fit_stream(
-            lambda idx: I[idx % len(I)] if len(idx) else I[:0],
+            lambda idx: I[idx % len(I)],
             n_samples=len(I) if n_samples is None else n_samples,
             schedule=schedule,
             engine=engine,

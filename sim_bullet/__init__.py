@@ -6,6 +6,7 @@ embodiment protocol (:class:`BulletEmbodiment`, :class:`KinematicTwin`) that the
 See docs/arena.md.
 """
 
+from ._cache import default_cache_dir, resolve_cache_dir
 from .arena import Arena, ArenaConfig, robot_urdf_path
 from .demonstrations import (
     COLUMNS,
@@ -55,10 +56,12 @@ __all__ = [
     "State",
     "Teacher",
     "TeacherConfig",
+    "default_cache_dir",
     "load_or_train_docking",
     "nearest_wall",
     "plot_trajectories",
     "record_demonstrations",
+    "resolve_cache_dir",
     "robot_urdf_path",
     "sample_start_state",
     "target_polar",
