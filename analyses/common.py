@@ -39,11 +39,11 @@ CACHE_FORMAT = "mirror-analysis-cache"
 #: keys differ, so they are never used, and ``mirror-analysis cache prune`` removes them.
 CACHE_SCHEMA = 2
 #: Bumped whenever an experiment's protocol changes, so cached results are recomputed.
-RESULTS_SCHEMA = 4
+RESULTS_SCHEMA = 5
 #: Bumped whenever a probing protocol changes, so cached probing results are recomputed.
-PROBING_SCHEMA = 3
+PROBING_SCHEMA = 4
 #: Bumped whenever a training algorithm's arithmetic changes, so cached models are retrained.
-MODELS_SCHEMA = 2
+MODELS_SCHEMA = 3
 #: The largest number of subjects of one run (each seed is minutes of training).
 MAX_SEEDS = 1000
 DEFAULT_OUT = Path("mirror-analysis-report")
@@ -312,7 +312,18 @@ MODEL_KINDS: dict[str, Any] = {
     "hierarchy": MirrorNetwork,
     "onestep-som": OneStepSOM,
     "onestep-hm": OneStepHM,
+    "hierarchy-literal-som": MirrorNetwork,
 }
+#: The SOM schedule read literally from the paper ("sigma = 12 ... a fast linear reduction
+#: to 0.1 ... finer training with sigma from 1 to 0.01"): 12 -> 0.1 over the first 10 % of
+#: the steps, a jump back to 1, then 1 -> 0.01. The model kind ``hierarchy-literal-som`` is
+#: the hierarchy's trained HM area under a SOM area trained with it.
+LITERAL_SIGMA_KNOTS: tuple[tuple[float, float], ...] = (
+    (0.0, 12.0),
+    (0.1, 0.1),
+    (0.1 + 1e-9, 1.0),
+    (1.0, 0.01),
+)
 
 
 @dataclass
@@ -357,6 +368,21 @@ class Subject:
     def _train(self, kind: str) -> Any:
         cls = MODEL_KINDS[kind]
         net_config = self.config.for_seed(self.seed)
+        inputs = {"demonstrations": self.input_key("demonstrations")}
+        if kind == "hierarchy-literal-som":  # the hierarchy's HM, its SOM trained again
+            som = dataclasses.replace(net_config.som, sigma_knots=LITERAL_SIGMA_KNOTS)
+            net_config = net_config.replace(som=som)
+            inputs["hierarchy"] = self.input_key("hierarchy")
+
+            def build() -> Any:
+                return MirrorNetwork.from_hm(self.network, net_config).fit_som(
+                    self.demonstrations, progress=self.progress
+                )
+        else:
+
+            def build() -> Any:
+                return cls(net_config).fit(self.demonstrations, progress=self.progress)
+
         entry = Entry.make(
             self.cache_dir / "models",
             "model",
@@ -364,12 +390,12 @@ class Subject:
             ".npz",
             schemas={k: v for k, v in code_schemas().items() if k in ("models", "model_file")},
             config=net_config.to_dict(),
-            inputs={"demonstrations": self.input_key("demonstrations")},
+            inputs=inputs,
         )
         model, digest = cached_model(
             entry,
             cls,
-            lambda: cls(net_config).fit(self.demonstrations, progress=self.progress),
+            build,
             config_hash=net_config.hash(),
             seed=int(self.seed),
         )
@@ -387,6 +413,11 @@ class Subject:
     @functools.cached_property
     def onestep_hm(self) -> OneStepHM:
         return self._train("onestep-hm")
+
+    @functools.cached_property
+    def hierarchy_literal_som(self) -> MirrorNetwork:
+        """The hierarchy's HM area under a SOM area trained with :data:`LITERAL_SIGMA_KNOTS`."""
+        return self._train("hierarchy-literal-som")
 
     @property
     def teacher(self) -> Any:

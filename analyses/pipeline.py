@@ -24,7 +24,7 @@ from mirror_analysis._threads import single_blas_thread
 from mirror_analysis.statistics import CLAIM_COLUMNS
 from sim_bullet.workers import cap_workers
 
-from . import architectures, closed_loop, figures, recognition, table1, training
+from . import architectures, closed_loop, figures, recognition, table1, table1_readings, training
 from .cli_checks import folder_argument, run_interruptible
 from .common import (
     DEFAULT_OUT,
@@ -44,7 +44,9 @@ from .report import (
     report_files,
 )
 
-REPRODUCTION = {m.NAME: m for m in (training, recognition, table1, closed_loop, architectures)}
+REPRODUCTION = {
+    m.NAME: m for m in (training, recognition, table1, table1_readings, closed_loop, architectures)
+}
 #: The probing experiments (``analyses/<name>.py``), imported when they run.
 PROBING = (
     "probe_units",

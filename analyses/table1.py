@@ -1,10 +1,12 @@
-"""Performance, Table 1 protocol: 1000 steps per behaviour from random states of it.
+"""Performance, Table 1 protocol: 1000 steps per behaviour, each from a random placement.
 
-Each step: a random state of the behaviour (drawn from states the teacher visits while
-performing it, in a demonstration stream the network never saw), the teacher's action in
-that state, and the student's action from the instruction and its own vision alone; errors
-are counted per motor unit as '-' (the teacher's unit wrongly inactive) and '+' (the
-student's unit wrongly active).
+Each step: the robot placed at random by the authors' placement routine with the values of
+their docking experiment (x ~ U[0, 16), y ~ U[-12, 12), phi = 0; states where the robot
+cannot stand rejected), the behaviour held fixed, the action of a teacher that has just
+started an episode of that behaviour there, and the student's action from the instruction
+and its own vision alone; errors are counted per motor unit as '-' (the teacher's unit
+wrongly inactive) and '+' (the student's unit wrongly active). The other readings of "placed
+in random start positions" are compared in the section ``table1_readings``.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from mirror_analysis.encoding import WORDS
 from mirror_analysis.experiments import format_table1, table1_counts, table1_protocol
 from mirror_analysis.plots import plot_table1
 from mirror_analysis.statistics import summarise
+from sim_bullet.placements import COLUMNS, PLACEMENTS, place
 
 from .common import Subject, cached_frame
 from .entry import entry_points
@@ -23,16 +26,18 @@ from .report import Report
 
 NAME = "table1"
 TITLE = "Performance: Table 1"
+#: The primary reading of the paper's placements: the authors' own placement routine, with
+#: the only values they published (docs/reproduce.md, "Table 1: the readings").
+PRIMARY = "authors_box"
 
 
-def sample_states(subject: Subject) -> pd.DataFrame:
-    """``table1_steps`` random states of each behaviour, with the teacher's action in each.
+def teacher_visits(subject: Subject) -> pd.DataFrame:
+    """Reading ``teacher_visits``: ``table1_steps`` states of each behaviour the teacher visits.
 
     The states are drawn without replacement from a demonstration stream of its own (seed
     stream ``'table1'``, never trained on), so they cover every phase of each behaviour
-    (e.g. both the backing-off and the turning phase of 'lift'), as the paper's error
-    profile requires ('lift' fails by a wrongly active 'backward'). The recorded action is
-    the teacher's deterministic policy in that state.
+    (e.g. both the backing-off and the turning phase of 'lift'). The recorded action is the
+    teacher's action in that state, in its episode.
     """
     n = subject.config.table1_steps
     pool = subject.record(max(5_000, 20 * n), "table1")
@@ -46,12 +51,34 @@ def sample_states(subject: Subject) -> pd.DataFrame:
             )
         parts.append(rows.iloc[np.sort(rng.choice(len(rows), size=n, replace=False))])
     out = pd.concat(parts, ignore_index=True)
-    cols = ["behaviour", "x", "y", "phi", "vision_x", "vision_y", "vision_phi", "action"]
-    return out[cols].rename(columns={"action": "teacher_action"})
+    return out[[*COLUMNS[:-1], "action"]].rename(columns={"action": "teacher_action"})
 
 
-def states(subject: Subject) -> pd.DataFrame:
-    return cached_frame(subject.result_entry("table1-states"), lambda: sample_states(subject))
+def sample_states(subject: Subject, reading: str = PRIMARY) -> pd.DataFrame:
+    """``table1_steps`` random states of each behaviour under ``reading``, with the teacher's
+    action in each (columns of :data:`sim_bullet.placements.COLUMNS`).
+
+    ``reading`` is one of :data:`sim_bullet.placements.PLACEMENTS`; ``teacher_visits`` comes
+    from a demonstration stream (:func:`teacher_visits`), the others from
+    :func:`sim_bullet.placements.place` with the seed stream ``'table1-<reading>'``.
+    """
+    if reading not in PLACEMENTS:
+        raise ValueError(f"unknown placement reading {reading!r}; expected one of {PLACEMENTS}")
+    if reading == "teacher_visits":
+        return teacher_visits(subject)
+    n = subject.config.table1_steps
+    rng = subject.rng(f"table1-{reading}")
+    teacher = subject.teacher
+    parts = [place(reading, b, n, rng, teacher, teacher.geometry) for b in WORDS]
+    return pd.concat(parts, ignore_index=True)
+
+
+def states(subject: Subject, reading: str = PRIMARY) -> pd.DataFrame:
+    """The Table 1 states of ``reading`` (default the primary), computed once and cached."""
+    entry = subject.result_entry(
+        "table1-states", inputs=("teacher",), settings={"placement": reading}
+    )
+    return cached_frame(entry, lambda: sample_states(subject, reading))
 
 
 def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
@@ -60,7 +87,8 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
         out.insert(0, "seed", subject.seed)
         return out
 
-    return {"table1_steps": cached_frame(subject.result_entry(NAME), compute)}
+    entry = subject.result_entry(NAME, settings={"placement": PRIMARY})
+    return {"table1_steps": cached_frame(entry, compute)}
 
 
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
@@ -74,7 +102,9 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     best, worst = mean.idxmin(), mean.idxmax()
     ranking = " < ".join(f"{b!r} ({mean[b]:.0f})" for b in mean.sort_values().index)
     interpretation = (
-        f"Errors per {n_steps} steps, mean over {steps['seed'].nunique()} seed(s): {ranking}. "
+        f"Placements: reading {PRIMARY!r} (the primary; every reading in the section "
+        f"'table1_readings'). Errors per {n_steps} steps, mean over "
+        f"{steps['seed'].nunique()} seed(s): {ranking}. "
         f"The paper ranks 'lift' (62) < 'go' (242) < 'pick' (538); here {best!r} is performed "
         f"best and {worst!r} worst"
         + (", as in the paper." if (best, worst) == ("lift", "pick") else ", unlike the paper.")

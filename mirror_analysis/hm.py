@@ -25,14 +25,69 @@ def _seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence
     return np.random.SeedSequence(int(seed))
 
 
+def sleep_blob_points(
+    rng: np.random.Generator, n: int, n_rows: int, n_cols: int, n_draws: int, sigma: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Draw the points of ``n`` sleep-code blobs, before truncation to units (DESIGN.md 5).
+
+    Each blob, as in the authors' simulator: a centre ``c`` uniform on the sheet
+    ``[0, n_rows) x [0, n_cols)``, an angle ``a`` uniform in ``[0, 2 pi)``, then ``n_draws``
+    points ``c + sigma * M g`` with ``g ~ N(0, I)`` and ``M = [[cos a, sin a], [sin a, cos a]]``.
+    ``M`` is not a rotation (``det M = cos 2a``): the offsets have covariance
+    ``sigma^2 [[1, sin 2a], [sin 2a, 1]]``, eigenvectors along the two diagonals, eigenvalues
+    ``sigma^2 (1 +- sin 2a)``, so every blob is stretched along a diagonal. A point off the
+    sheet (``p < 0`` or ``p >= n`` in either coordinate) is redrawn for the same blob until
+    it lands on the sheet.
+
+    Draw order (fixed, so the codes are a deterministic function of ``rng``): all centres,
+    all angles, all ``g``, then the redraws, round by round, in point order.
+
+    Returns
+    -------
+    (centres, angles, points)
+        ``(n, 2)`` (row, column), ``(n,)`` and ``(n, n_draws, 2)`` float64 positions, all on
+        the sheet.
+    """
+    centres, angles, rows, cols = _blob_points(rng, n, n_rows, n_cols, n_draws, sigma)
+    return centres, angles, np.stack([rows, cols], axis=-1)
+
+
+def _blob_points(
+    rng: np.random.Generator, n: int, n_rows: int, n_cols: int, n_draws: int, sigma: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    centres = rng.uniform(0.0, np.array([n_rows, n_cols], dtype=np.float64), size=(n, 2))
+    angles = rng.uniform(0.0, 2.0 * np.pi, size=n)
+    cos, sin = np.cos(angles), np.sin(angles)
+
+    def draw(blob: np.ndarray, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        g = sigma * rng.standard_normal((*shape, 2))
+        c, s = cos[blob], sin[blob]
+        rows = centres[blob, 0] + c * g[..., 0] + s * g[..., 1]
+        cols = centres[blob, 1] + s * g[..., 0] + c * g[..., 1]
+        return rows, cols
+
+    def off_sheet(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        return (rows < 0.0) | (rows >= n_rows) | (cols < 0.0) | (cols >= n_cols)
+
+    rows, cols = draw(np.arange(n)[:, None], (n, n_draws))
+    flat_rows, flat_cols = rows.reshape(-1), cols.reshape(-1)  # views: C-contiguous
+    todo = np.flatnonzero(off_sheet(rows, cols))
+    while todo.size:  # redraw off-sheet points, in point order, until all are on the sheet
+        r, c = draw(todo // n_draws, (todo.size,))
+        flat_rows[todo], flat_cols[todo] = r, c
+        todo = todo[off_sheet(r, c)]
+    return centres, angles, rows, cols
+
+
 def sleep_code_indices(
     rng: np.random.Generator, n: int, n_rows: int, n_cols: int, n_draws: int, sigma: float
 ) -> np.ndarray:
     """Draw ``n`` binary topographic random codes as padded unit-index arrays.
 
-    Each code: one blob centre uniform on the sheet, then ``n_draws`` points from a 2-D
-    Gaussian of width ``sigma`` (units) around it, rounded to the nearest unit; points off
-    the sheet are dropped (no wrap-around) and repeated units count once.
+    Each code: the ``n_draws`` points of one elongated blob (:func:`sleep_blob_points`),
+    each truncated to the unit it lies in, as the authors' C code casts the absolute position
+    ``centre + offset`` to int. Positions are on the sheet (``>= 0``), so the cast (toward
+    zero) is the floor. Repeated units count once.
 
     Returns
     -------
@@ -40,15 +95,13 @@ def sleep_code_indices(
         ``int32`` array of shape ``(n, n_draws)``: the distinct ON units of each code in
         ascending order, padded with -1.
     """
-    centres = rng.uniform(-0.5, np.array([n_rows, n_cols]) - 0.5, size=(n, 1, 2))
-    points = np.rint(centres + sigma * rng.standard_normal((n, n_draws, 2))).astype(np.int64)
-    rows, cols = points[..., 0], points[..., 1]
-    inside = (rows >= 0) & (rows < n_rows) & (cols >= 0) & (cols < n_cols)
-    units = np.where(inside, rows * n_cols + cols, n_rows * n_cols)
+    _, _, rows, cols = _blob_points(rng, n, n_rows, n_cols, n_draws, sigma)
+    # the authors' cast to int: toward zero, i.e. the floor, of non-negative positions
+    units = rows.astype(np.int64) * n_cols + cols.astype(np.int64)
     units.sort(axis=1)
-    repeated = np.zeros_like(inside)
+    repeated = np.zeros(units.shape, dtype=bool)
     repeated[:, 1:] = units[:, 1:] == units[:, :-1]
-    units = np.where(repeated | (units == n_rows * n_cols), n_rows * n_cols, units)
+    units[repeated] = n_rows * n_cols
     units.sort(axis=1)
     return np.where(units == n_rows * n_cols, -1, units).astype(np.int32)
 

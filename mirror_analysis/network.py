@@ -16,6 +16,7 @@ Both return every intermediate activation, batch-first, for the probing toolkit.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -25,6 +26,7 @@ import pandas as pd
 
 from . import __version__
 from ._validation import (
+    NotFittedError,
     as_batch,
     as_float_array,
     check_fitted,
@@ -167,17 +169,10 @@ class MirrorNetwork:
         return TrainingCodes(vision, motor, language, np.where(change, boost, 1.0))
 
     # -- training ------------------------------------------------------------------------
-    def fit(
-        self,
-        data: pd.DataFrame | TrainingCodes,
-        *,
-        progress: bool = True,
-    ) -> MirrorNetwork:
-        """Train the HM area, then the SOM area, on a demonstration table or codes.
-
-        The numbers of examples per layer are ``config.training.hm_samples`` and
-        ``som_samples``, taken in stream order and cycling when the data is shorter.
-        """
+    def _training_arrays(
+        self, data: pd.DataFrame | TrainingCodes
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``Z = [vision, motor]`` (HM precision), ``language`` (SOM precision), ``lr_scale``."""
         codes = data if isinstance(data, TrainingCodes) else self.encode_demonstrations(data)
         lay = self.layout
         vision = as_float_array(codes.vision, "vision", shape=(None, lay.n_vision))
@@ -187,8 +182,24 @@ class MirrorNetwork:
         lr_scale = as_float_array(codes.lr_scale, "lr_scale", shape=(n,))
         if n == 0:
             raise ValueError("no training samples")
-        t = self.config.training
         Z = np.concatenate([vision, motor], axis=1).astype(self.hm.dtype)
+        return Z, language.astype(self.som.dtype), lr_scale
+
+    def fit(
+        self,
+        data: pd.DataFrame | TrainingCodes,
+        *,
+        progress: bool = True,
+    ) -> MirrorNetwork:
+        """Train the HM area, then the SOM area (:meth:`fit_som`), on a demonstration table
+        or codes.
+
+        The numbers of examples per layer are ``config.training.hm_samples`` and
+        ``som_samples``, taken in stream order and cycling when the data is shorter.
+        """
+        codes = data if isinstance(data, TrainingCodes) else self.encode_demonstrations(data)
+        Z, _, lr_scale = self._training_arrays(codes)
+        t = self.config.training
         self.hm.fit(
             Z,
             lr_scale,
@@ -196,12 +207,40 @@ class MirrorNetwork:
             **t.loop_options,
             progress=progress,
         )
-        language = language.astype(self.som.dtype)
+        del Z
+        return self.fit_som(codes, progress=progress)
+
+    def fit_som(
+        self,
+        data: pd.DataFrame | TrainingCodes,
+        *,
+        progress: bool = True,
+    ) -> MirrorNetwork:
+        """Train the SOM area alone, on ``i = [language, r]`` with ``r`` the trained HM's
+        response to the same ``z``; the HM area is left as it is.
+
+        This is the second stage of :meth:`fit`; called on its own (e.g. on a network made by
+        :meth:`from_hm`) it trains the SOM from its current weights with
+        ``config.training.som_samples`` examples and ``config.som``'s schedule.
+
+        Raises
+        ------
+        NotFittedError
+            The HM area has not been trained (nor loaded trained).
+        """
+        if self.hm.n_samples_seen_ < 1:
+            raise NotFittedError(
+                f"This {type(self).__name__}'s HM area is not trained yet; call fit() or "
+                "start from a trained network's HM area (MirrorNetwork.from_hm)"
+            )
+        Z, language, _ = self._training_arrays(data)
+        n = len(Z)
 
         def som_inputs(steps: np.ndarray) -> np.ndarray:
             rows = steps % n
             return np.concatenate([language[rows], self.hm.infer(Z[rows])], axis=1)
 
+        t = self.config.training
         self.som.fit_stream(
             som_inputs,
             n_samples=t.som_samples,
@@ -210,6 +249,50 @@ class MirrorNetwork:
         )
         self.is_fitted_ = True
         return self
+
+    @classmethod
+    def from_hm(cls, source: MirrorNetwork, config: NetworkConfig | None = None) -> MirrorNetwork:
+        """A network holding a copy of ``source``'s trained HM area and an untrained SOM area.
+
+        ``config`` (default ``source.config``) may differ from ``source.config`` only in the
+        SOM area (``config.som``) and its number of examples (``training.som_samples``); the
+        SOM starts from the initial weights of ``config.seed``, as in a fresh network. Train
+        it with :meth:`fit_som`.
+
+        Raises
+        ------
+        ValueError
+            ``source`` is not a :class:`MirrorNetwork`, or ``config`` differs from its
+            configuration elsewhere than in the SOM area.
+        NotFittedError
+            ``source``'s HM area is not trained.
+        """
+        if not isinstance(source, MirrorNetwork):
+            raise ValueError(f"source must be a MirrorNetwork, got {source!r:.80}")
+        config = source.config if config is None else config
+        if not isinstance(config, NetworkConfig):
+            raise ValueError(f"config must be a NetworkConfig, got {config!r:.80}")
+        theirs = source.config
+        same_hm = config.replace(
+            som=theirs.som,
+            training=dataclasses.replace(config.training, som_samples=theirs.training.som_samples),
+        )
+        if same_hm != theirs:
+            differs = sorted(k for k, v in same_hm.to_dict().items() if v != theirs.to_dict()[k])
+            raise ValueError(
+                f"config differs from the source network's in {differs}; only 'som' and "
+                "'training.som_samples' may differ from the network whose HM area is shared"
+            )
+        if source.hm.n_samples_seen_ < 1:
+            raise NotFittedError(
+                f"the source {type(source).__name__}'s HM area is not trained; fit it first"
+            )
+        net = cls(config)
+        net.hm.W_bu[...] = source.hm.W_bu
+        net.hm.W_td[...] = source.hm.W_td
+        net.hm.n_samples_seen_ = source.hm.n_samples_seen_
+        net.hm.reconstruction_error_ = np.array(source.hm.reconstruction_error_, copy=True)
+        return net
 
     # -- tests of the network ------------------------------------------------------------
     def perturbations(self, perturbations: Iterable[Perturbation]) -> PerturbationSet:

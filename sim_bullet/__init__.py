@@ -17,7 +17,6 @@ from .demonstrations import (
 from .docking import (
     DockingConfig,
     DockingPolicy,
-    PickZone,
     ScriptedDocking,
     load_or_train_docking,
     train_docking,
@@ -51,7 +50,6 @@ __all__ = [
     "DockingConfig",
     "DockingPolicy",
     "KinematicTwin",
-    "PickZone",
     "ScriptedDocking",
     "State",
     "Teacher",

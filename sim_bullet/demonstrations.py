@@ -14,7 +14,7 @@ import json
 import logging
 import math
 import os
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,24 +36,12 @@ from .docking import DOCKING_SCHEMA, DockingPolicy, load_or_train_docking
 from .geometry import vision_frame_unchecked
 from .kinematics import KinematicTwin
 from .teacher import TEACHER_SCHEMA, Teacher, TeacherConfig
-from .vocabulary import ACTION_INDEX, ACTIONS, BEHAVIOURS
+from .vocabulary import ACTION_INDEX, ACTIONS, BEHAVIOURS, SITUATION_COLUMNS
 from .workers import cap_workers, process_map
 
 logger = logging.getLogger(__name__)
 
-COLUMNS: tuple[str, ...] = (
-    "episode",
-    "step",
-    "behaviour",
-    "x",
-    "y",
-    "phi",
-    "vision_x",
-    "vision_y",
-    "vision_phi",
-    "action",
-    "direction_change",
-)
+COLUMNS: tuple[str, ...] = ("episode", "step", *SITUATION_COLUMNS, "action", "direction_change")
 MODES: tuple[str, ...] = ("jump", "continue")
 BACKENDS: tuple[str, ...] = ("bullet", "twin")
 _B_INDEX = {b: i for i, b in enumerate(BEHAVIOURS)}
@@ -77,8 +65,9 @@ class DemonstrationConfig:
     backend : {'bullet', 'twin'}
         PyBullet physics (default) or the kinematic twin.
     teacher : TeacherConfig
-        ``go_end='auto'`` is resolved here: 'leave_front' in jump mode, 'pick_zone' in
-        continue mode.
+        Its 'auto' settings are resolved here (:meth:`TeacherConfig.for_mode`): in jump
+        mode 'leave_front' and the docking learner trained from the authors' placements, in
+        continue mode 'pick_zone' and the learner trained from any heading.
     arena : ArenaConfig
     """
 
@@ -103,9 +92,7 @@ class DemonstrationConfig:
             raise ValueError(f"mode={self.mode!r}; expected one of {MODES}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend={self.backend!r}; expected one of {BACKENDS}")
-        if self.mode in MODES and self.teacher.go_end == "auto":
-            go_end = "leave_front" if self.mode == "jump" else "pick_zone"
-            object.__setattr__(self, "teacher", replace(self.teacher, go_end=go_end))
+        object.__setattr__(self, "teacher", self.teacher.for_mode(self.mode))
         if self.teacher.go_end == "leave_front" and self.mode != "jump":
             raise ValueError(
                 "go_end='leave_front' needs mode='jump' ('pick' cannot start where 'go' ends)"
@@ -140,7 +127,16 @@ def run_segment(
     quota: int,
     docking_policy: DockingPolicy | None = None,
 ) -> dict[str, np.ndarray]:
-    """Run segment ``index`` until at least ``quota`` steps and the end of that episode."""
+    """Run segment ``index`` until at least ``quota`` steps and the end of that episode.
+
+    Every episode starts with :meth:`Teacher.reset_episode` ('go''s turning state cleared).
+    The recording's first 'lift' lasts :meth:`Teacher.first_lift_steps` (20 + U{0..9}), drawn
+    from segment 0's generator when that 'lift' starts; every other 'lift' lasts
+    ``lift_steps`` (40). Only segment 0 holds the recording's first 'lift': the segments are an
+    artefact of seeding (they make the table independent of the worker count), and a short
+    first 'lift' in every segment would make "first times" frequent (one in every
+    ``segment_steps`` steps) where the authors have one per recording.
+    """
     rng = np.random.default_rng(np.random.SeedSequence(int(cfg.seed), spawn_key=(int(index),)))
     teacher = Teacher(cfg.teacher, cfg.arena.geometry, docking_policy=docking_policy)
     geom = cfg.arena.geometry
@@ -162,12 +158,18 @@ def run_segment(
         state = emb.reset(teacher.sample_start_state(behaviour, rng))
         episode = 0
         rows = 0
+        first_lift = index == 0  # the recording's first 'lift' is in segment 0
         policies = {
             "go": teacher.go_action,
             "pick": teacher.pick_action,
             "lift": teacher.lift_action,
         }
         while rows < quota:
+            lift_steps = None
+            if behaviour == "lift" and first_lift:
+                lift_steps = teacher.first_lift_steps(rng)
+                first_lift = False
+            teacher.reset_episode(behaviour, lift_steps=lift_steps)
             policy = policies[behaviour]
             bi = _B_INDEX[behaviour]
             steps = 0
@@ -320,7 +322,7 @@ def docking_for(
     cfg: DemonstrationConfig, *, cache_dir=None, cache: bool = True
 ) -> DockingPolicy | None:
     """The docking learner the teacher of ``cfg`` uses ('pick'), or None (scripted)."""
-    if cfg.teacher.pick_controller != "actor_critic":
+    if not cfg.teacher.uses_learner:
         return None
     return load_or_train_docking(
         cfg.teacher.docking, cfg.arena.geometry, cache_dir=cache_dir, cache=cache

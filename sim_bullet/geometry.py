@@ -34,11 +34,11 @@ class ArenaGeometry:
         The table occupies x in [0, table_depth], |y| <= table_half_width.
     target_x : float
         x of the target object on the table (at y = 0).
-    fov_half_angle : float
-        Half-angle (rad) of the robot's camera: the target is in view when its bearing is
-        within +-fov_half_angle.
-    view_range : float
-        Maximum distance (units) at which the target counts as in view.
+    view_depth, view_width : float
+        The robot's field of view (the authors' simulator): a rectangle in the robot's frame,
+        ``view_depth`` units ahead of the robot (16, the rows of the view grid) by
+        ``view_width`` units across (24, its columns), centred on the heading; see
+        :func:`view_position`.
     """
 
     depth: float = 66.0
@@ -48,11 +48,11 @@ class ArenaGeometry:
     table_depth: float = 1.0
     table_half_width: float = 6.0
     target_x: float = 0.0
-    fov_half_angle: float = math.pi / 4
-    view_range: float = 33.0
+    view_depth: float = 16.0
+    view_width: float = 24.0
 
     def __post_init__(self) -> None:
-        for name in ("depth", "width", "unit_m", "robot_radius", "fov_half_angle", "view_range"):
+        for name in ("depth", "width", "unit_m", "robot_radius", "view_depth", "view_width"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"ArenaGeometry.{name}={v!r}; expected a positive finite number")
@@ -60,8 +60,6 @@ class ArenaGeometry:
             raise ValueError(f"table_depth={self.table_depth!r}; expected in [0, depth/2)")
         if not 0 <= self.table_half_width < self.width / 2:
             raise ValueError(f"table_half_width={self.table_half_width!r}; expected < width/2")
-        if self.fov_half_angle >= math.pi:
-            raise ValueError(f"fov_half_angle={self.fov_half_angle!r}; expected < pi")
 
     @property
     def half_width(self) -> float:
@@ -229,10 +227,39 @@ def target_polar(state: State, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> tu
     return dist, bearing
 
 
+def view_position(state: State, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> tuple[float, float]:
+    """Where the target sits in the robot's view: ``(a, b)`` in view-grid units.
+
+    The authors' formula, with the target at the origin (the middle of the front wall):
+    ``d = sqrt(x^2 + y^2)``, ``th = atan(y / x) - phi``, ``a = 16 - d cos(th)``,
+    ``b = 12 + d sin(th)`` (with the defaults ``view_depth = 16``, ``view_width = 24``).
+    ``th`` is the target's bearing, positive to the robot's right (the same angle as
+    :func:`target_polar`'s bearing), so ``d cos(th)`` is the target's distance ahead of the
+    robot and ``d sin(th)`` its offset to the right. Row ``a`` counts from the far edge of the
+    view (``a = 15`` is the nearest row, a target 0 to 1 unit ahead); column ``b`` grows to the
+    robot's right (``b = 12`` is straight ahead). ``atan(y / x)`` is computed as
+    ``atan2(y, x)``: equal for x > 0 and defined at x = 0 (a robot against the front wall),
+    where ``y / x`` is not.
+    """
+    x = state.x - geometry.target_x
+    y = state.y
+    d = math.hypot(x, y)
+    th = math.atan2(y, x) - state.phi
+    return (geometry.view_depth - d * math.cos(th), geometry.view_width / 2.0 + d * math.sin(th))
+
+
+def in_view(a: float, b: float, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> bool:
+    """Whether the view position ``(a, b)`` lies in the view: ``0 <= a < 16``, ``0 <= b < 24``."""
+    return 0.0 <= a < geometry.view_depth and 0.0 <= b < geometry.view_width
+
+
 def target_in_view(state: State, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> bool:
-    """Whether the target is within the camera's field of view and range."""
-    dist, bearing = target_polar(state, geometry)
-    return abs(bearing) <= geometry.fov_half_angle and dist <= geometry.view_range
+    """Whether the target is in the robot's field of view, the authors' 16 x 24 rectangle.
+
+    Visible iff ``0 <= a < 16`` and ``0 <= b < 24`` for ``(a, b) =``
+    :func:`view_position`: at most 16 units ahead (and not behind), at most 12 to either side.
+    """
+    return in_view(*view_position(state, geometry), geometry)
 
 
 def step_kinematics(state: State, action: str, step: float = 0.9, turn: float = 0.1) -> State:

@@ -89,6 +89,7 @@ class ArenaEnv(gym.Env):
         else:
             start = self.teacher.sample_start_state(self.behaviour, self.np_random)
         s = self.arena.reset(start)
+        self.teacher.reset_episode(self.behaviour)  # a new episode: no turn carried over
         self._steps = 0
         return self._obs(s), self._info(s)
 

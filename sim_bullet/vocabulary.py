@@ -12,6 +12,17 @@ ACTIONS: tuple[str, ...] = ("forward", "backward", "right", "left")
 BEHAVIOURS: tuple[str, ...] = ("go", "pick", "lift")
 
 ACTION_INDEX: dict[str, int] = {a: i for i, a in enumerate(ACTIONS)}
+#: A robot in a behaviour: the behaviour, the state and that state's vision frame (the
+#: leading columns of a demonstration table and of a Table 1 placement).
+SITUATION_COLUMNS: tuple[str, ...] = (
+    "behaviour",
+    "x",
+    "y",
+    "phi",
+    "vision_x",
+    "vision_y",
+    "vision_phi",
+)
 
 
 class State(NamedTuple):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mirror_analysis.config import HMConfig
-from mirror_analysis.hm import HMArea, sleep_code_indices
+from mirror_analysis.hm import HMArea, sleep_blob_points, sleep_code_indices
 
 
 def small_hm(seed: int = 3, **changes) -> HMArea:
@@ -91,21 +91,92 @@ def test_sleep_step_is_equation_2_with_decay_then_rectification(rng):
     np.testing.assert_array_equal(hm.W_td, untouched)  # sleep trains only W_bu
 
 
-def test_sleep_code_is_binary_topographic_and_about_16_units(rng):
+def on_set_shape(idx: np.ndarray, n_cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per padded code: distinct ON count, anisotropy (l1 - l2) / (l1 + l2) of the ON units'
+    (row, col) covariance, and the angle (degrees, in [0, 180)) of its principal axis."""
+    on = idx >= 0
+    count = on.sum(axis=1)
+    rows, cols = np.divmod(np.where(on, idx, 0), n_cols)
+    mean_r = (rows * on).sum(axis=1) / count
+    mean_c = (cols * on).sum(axis=1) / count
+    dr, dc = (rows - mean_r[:, None]) * on, (cols - mean_c[:, None]) * on
+    a, b, d = (dr * dr).sum(axis=1), (dr * dc).sum(axis=1), (dc * dc).sum(axis=1)
+    anisotropy = np.sqrt((a - d) ** 2 + 4 * b**2) / np.maximum(a + d, 1e-300)
+    angle = np.degrees(0.5 * np.arctan2(2 * b, a - d)) % 180
+    return count, anisotropy, angle
+
+
+def degrees_from_a_diagonal(angle: np.ndarray) -> np.ndarray:
+    return np.minimum(np.abs(angle - 45), np.abs(angle - 135))
+
+
+def test_sleep_code_is_binary_topographic_with_the_authors_unit_count_and_shape(rng):
     hm = HMArea(100, HMConfig(), dtype="float64")
-    codes = [hm.sleep_code(rng) for _ in range(300)]
-    counts = []
-    for code in codes:
+    for _ in range(300):
+        code = hm.sleep_code(rng)
         on = np.flatnonzero(code)
         assert set(np.unique(code)) <= {0.0, 0.75}
         rows, cols = on // 32, on % 32
         assert rows.max() - rows.min() <= 10 and cols.max() - cols.min() <= 10  # one blob
-        counts.append(len(on))
-    assert 16 < np.mean(counts) < 24  # measured 20.2 over 100,000 codes (docs/paper_to_code.md)
-    idx = sleep_code_indices(rng, 500, 32, 32, 93, 1.0)
-    centres = np.array([np.mean(np.divmod(r[r >= 0], 32), axis=1) for r in idx])
-    # blob centres cover the whole sheet (uniform)
-    assert centres.min() < 3 and centres.max() > 28
+    n = 20_000
+    idx = sleep_code_indices(rng, n, 32, 32, HMConfig().n_sleep_draws, 1.0)
+    count, anisotropy, angle = on_set_shape(idx, 32)
+    # the authors' statistic: 15.9 distinct ON units (an independent reimplementation,
+    # quoted to 0.1). Tolerance: a 99.9 % interval of the mean of n codes (z = 3.29, per-code
+    # sd about 4.6, so 0.107) plus 0.05 for the quoted figure's rounding. The round blob of
+    # the previous version gave 20.2.
+    tol = 3.29 * count.std(ddof=1) / np.sqrt(n) + 0.05
+    assert abs(count.mean() - 15.9) < tol, (count.mean(), tol)
+    # elongated along a diagonal, as the frame [[cos a, sin a], [sin a, cos a]] implies
+    # (covariance [[1, sin 2a], [sin 2a, 1]]: eigenvectors on the diagonals, anisotropy
+    # |sin 2a|, mean 2/pi = 0.64 before truncation). Measured on the ON sets (>= 3 units):
+    # mean anisotropy 0.61 and 80 % of principal axes within 15 degrees of a diagonal;
+    # round blobs give 0.22 and 27 % (a uniformly oriented axis: 33 %).
+    shaped = count >= 3
+    assert anisotropy[shaped].mean() > 0.5
+    assert np.mean(degrees_from_a_diagonal(angle[shaped]) < 15) > 0.7
+
+
+def test_sleep_blob_points_are_the_authors_frame_then_truncated(rng):
+    n, n_draws = 4000, 93
+    seed = int(rng.integers(2**32))
+    centres, angles, points = sleep_blob_points(
+        np.random.default_rng(seed), n, 32, 32, n_draws, 1.0
+    )
+    assert centres.shape == (n, 2) and angles.shape == (n,) and points.shape == (n, n_draws, 2)
+    # on the sheet (off-sheet draws redrawn), centres uniform over it
+    assert np.all((points >= 0) & (points < 32))
+    assert centres.min() < 0.1 and centres.max() > 31.9
+    # the codes are these points cast to int (the floor, as positions are >= 0), deduplicated
+    idx = sleep_code_indices(np.random.default_rng(seed), n, 32, 32, n_draws, 1.0)
+    cells = np.floor(points).astype(int)
+    for k in range(0, n, 97):
+        want = np.unique(cells[k, :, 0] * 32 + cells[k, :, 1])
+        np.testing.assert_array_equal(idx[k, : len(want)], want)
+        assert np.all(idx[k, len(want) :] == -1)
+    # offsets sigma * M g, M = [[cos a, sin a], [sin a, cos a]]: along the diagonals
+    # (d0 + d1) / sqrt 2 = (cos a + sin a)(g0 + g1) / sqrt 2 has variance 1 + sin 2a, and
+    # (d0 - d1) / sqrt 2 variance 1 - sin 2a, independent. Blobs >= 6 sigma from every edge
+    # are never redrawn (p < 1e-8), so there the standardised u, v are iid N(0, 1).
+    inner = np.all((centres >= 6) & (centres <= 26), axis=1)
+    d = points[inner] - centres[inner, None, :]
+    s = np.sin(2 * angles[inner])[:, None]
+    u = (d[..., 0] + d[..., 1]) / np.sqrt(2 * (1 + s))
+    v = (d[..., 0] - d[..., 1]) / np.sqrt(2 * (1 - s))
+    m = u.size  # about 140,000 points; 99.9 % intervals (z = 3.29) of the moments
+    assert abs(np.mean(u**2) - 1) < 3.29 * np.sqrt(2 / m)
+    assert abs(np.mean(v**2) - 1) < 3.29 * np.sqrt(2 / m)
+    assert abs(np.mean(u * v)) < 3.29 / np.sqrt(m)
+    assert abs(np.mean(u)) < 3.29 / np.sqrt(m) and abs(np.mean(v)) < 3.29 / np.sqrt(m)
+    # hence per blob: covariance eigenvalues 1 +- |sin 2a| (median ratio
+    # (1 + sin 45)/(1 - sin 45) = 5.8; a round blob of 93 points gives about 1.4) and the
+    # principal axis on a diagonal
+    cov = np.einsum("kpi,kpj->kij", d, d) / n_draws
+    eig, vec = np.linalg.eigh(cov)
+    assert np.median(eig[:, 1] / eig[:, 0]) > 4
+    axis = np.degrees(np.arctan2(vec[:, 1, 1], vec[:, 0, 1])) % 180
+    clear = np.abs(s[:, 0]) > 0.5
+    assert np.mean(degrees_from_a_diagonal(axis[clear]) < 10) > 0.95
 
 
 def test_fit_learns_a_structured_stream_and_is_deterministic(rng):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -139,15 +141,17 @@ def test_curve_shape_columns_and_ablated_counts(net, curves):
 
 
 def test_output_potent_order_harms_performance_faster_than_random(curves):
+    # at 10 % the output-potent order does more harm than a random order does on average ...
     first = curves[(curves["fraction"] == 0.1) & (curves["behaviour"] == "all")]
     first = first[first["test"] == "performance"]
     potent = first.loc[first["order"] == "output-potent", "value"].item()
-    assert potent > first.loc[first["order"] == "random", "value"].max()
+    assert potent > first.loc[first["order"] == "random", "value"].mean()
+    # ... and over the whole curve it does more harm than every random order
     auc = L.curve_auc(curves)
     perf = auc[(auc["test"] == "performance") & (auc["behaviour"] == "all")]
     assert (
         perf.loc[perf["order"] == "output-potent", "auc"].item()
-        > perf.loc[perf["order"] == "random", "auc"].mean()
+        > perf.loc[perf["order"] == "random", "auc"].max()
     )
 
 
@@ -403,9 +407,14 @@ def test_probe_lesions_section_reports_claims_from_the_numbers(net, tests_, tmp_
     assert len(claims) == 4
     for row in claims:
         assert list(row) == CLAIM_KEYS
-        assert row["result"] in ("pass", "fail") and row["n"] == 2
-        assert 0.0 <= row["p_value"] <= 1.0
-        assert row["result"] == ("pass" if row["p_value"] < 0.05 else "fail")
+        # a seed whose intact network is already at chance is left out, and the test says so
+        undefined = re.search(r"undefined in (\d+) seed", row["test"])
+        assert row["n"] == 2 - (int(undefined.group(1)) if undefined else 0)
+        if row["n"] >= 2:
+            assert 0.0 <= row["p_value"] <= 1.0
+            assert row["result"] == ("pass" if row["p_value"] < 0.05 else "fail")
+        else:
+            assert np.isnan(row["p_value"]) and row["result"] == "fail"
     text = (tmp_path / "probe_lesions.md").read_text()
     assert "where every curve ends." in text
     assert (tmp_path / "figures" / "probe_lesions_curves.png").exists()

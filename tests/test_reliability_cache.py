@@ -210,7 +210,8 @@ def fuzz(path: Path, n: int, seed: int, load, caplog) -> int:
 
 
 def test_byte_flips_in_result_files_are_recomputed_never_used(cache, caplog):
-    entry = Subject(tiny_config(), 0, cache).result_entry("table1")
+    subject = Subject(tiny_config(), 0, cache)
+    entry = subject.result_entry("table1", settings={"placement": table1.PRIMARY})
     truth = cached_frame(entry, lambda: pytest.fail("the entry should be cached"))
 
     def load() -> bool:

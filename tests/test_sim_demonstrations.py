@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sim_bullet import COLUMNS, TeacherConfig, record_demonstrations, vision_frame
+from sim_bullet import COLUMNS, DockingConfig, TeacherConfig, record_demonstrations, vision_frame
 from sim_bullet.demonstrations import DemonstrationConfig, demonstration_cache_path
 
 
@@ -73,6 +73,30 @@ def test_loop_order_in_recording(name: str, request: pytest.FixtureRequest) -> N
     assert ("pick", "lift") in set(itertools.pairwise(seq))
 
 
+@pytest.mark.parametrize("name", ["jump_df", "cont_df"])
+def test_picks_dock_in_both_modes(name: str, request: pytest.FixtureRequest) -> None:
+    df = request.getfixturevalue(name)
+    seq = df.groupby("episode")["behaviour"].first()
+    after_pick = seq.shift(-1)[seq == "pick"].iloc[:-1]
+    # jump: the learner from the authors' placements; continue: the learner from any heading
+    assert (after_pick == "lift").mean() >= 0.8, after_pick.value_counts()
+
+
+def test_the_modes_resolve_the_auto_teacher() -> None:
+    jump = DemonstrationConfig(n_steps=10, seed=1).teacher
+    cont = DemonstrationConfig(n_steps=10, seed=1, mode="continue").teacher
+    assert (jump.go_end, jump.pick_controller) == ("leave_front", "actor_critic")
+    assert (cont.go_end, cont.pick_controller) == ("pick_zone", "actor_critic")
+    assert jump.docking == DockingConfig()  # the authors' phi = 0 placements
+    assert cont.docking == DockingConfig(start_heading="uniform")
+    # an explicit choice is kept
+    mine = TeacherConfig(pick_controller="actor_critic", go_end="pick_zone")
+    assert DemonstrationConfig(n_steps=10, seed=1, mode="continue", teacher=mine).teacher == mine
+    scripted = TeacherConfig(pick_controller="scripted")
+    assert not DemonstrationConfig(n_steps=10, seed=1, teacher=scripted).teacher.uses_learner
+    assert TeacherConfig().uses_learner
+
+
 def test_continue_mode_is_physically_continuous(cont_df: pd.DataFrame) -> None:
     # Within a segment (2000 steps) consecutive states are one control step apart.
     d = np.hypot(np.diff(cont_df["x"][:2000]), np.diff(cont_df["y"][:2000]))
@@ -86,15 +110,33 @@ def test_jump_mode_replaces_at_behaviour_changes(jump_df: pd.DataFrame) -> None:
     assert d[new_ep].max() > 2.0
 
 
+def _lengths(df: pd.DataFrame) -> pd.DataFrame:
+    lengths = df.groupby("episode").agg(b=("behaviour", "first"), n=("step", "size"))
+    return lengths.iloc[:-1]  # the last episode may be truncated
+
+
 def test_behaviour_lengths_and_actions(jump_df: pd.DataFrame) -> None:
-    lengths = jump_df.groupby("episode").agg(b=("behaviour", "first"), n=("step", "size"))
-    full = lengths.iloc[:-1]  # the last episode may be truncated
-    assert (full[full.b == "lift"].n == 40).all()
+    full = _lengths(jump_df)
+    lifts = full[full.b == "lift"].n.to_numpy()
+    assert 20 <= lifts[0] <= 29  # the recording's first 'lift': 20 + U{0..9}
+    assert (lifts[1:] == 40).all()  # afterwards 40
     assert 5 <= full[full.b == "pick"].n.mean() <= 40
     freq = jump_df.groupby("behaviour")["action"].value_counts(normalize=True)
     assert freq["lift"]["backward"] > 0.2
+    assert "forward" not in freq["lift"]  # 'lift' never drives forward
     assert freq["go"]["forward"] > 0.5
     assert "backward" not in freq["go"]
+
+
+@pytest.mark.parametrize("name", ["jump_df", "cont_df"])
+def test_mean_behaviour_lengths(name: str, request: pytest.FixtureRequest) -> None:
+    """Printed (``-s``): the paper says a behaviour lasts about 25 steps on average."""
+    full = _lengths(request.getfixturevalue(name))
+    means = full.groupby("b")["n"].agg(["count", "mean"]).reindex(["go", "pick", "lift"])
+    print(f"\n{name}: mean length over all behaviours {full.n.mean():.1f} steps")
+    print(means.round(1).to_string())
+    assert means["count"].min() >= 3
+    assert 5 <= full.n.mean() <= 150
 
 
 def test_same_seed_identical_with_1_and_2_workers() -> None:
@@ -103,6 +145,8 @@ def test_same_seed_identical_with_1_and_2_workers() -> None:
     two = record_demonstrations(2600, workers=2, **kw)
     pd.testing.assert_frame_equal(one, two, check_exact=True)
     assert one.attrs == two.attrs
+    lifts = _lengths(one).query("b == 'lift'").n.to_numpy()  # 6 segments, one first 'lift'
+    assert 20 <= lifts[0] <= 29 and (lifts[1:] == 40).all()
     other = record_demonstrations(2600, workers=1, **{**kw, "seed": 4})
     assert not one[["x", "y"]].equals(other[["x", "y"]])
 

@@ -205,8 +205,8 @@ def test_not_a_state() -> None:
 def test_geometry_validation() -> None:
     with pytest.raises(ValueError, match="depth"):
         ArenaGeometry(depth=-1.0)
-    with pytest.raises(ValueError, match="fov_half_angle"):
-        ArenaGeometry(fov_half_angle=4.0)
+    with pytest.raises(ValueError, match="view_depth"):
+        ArenaGeometry(view_depth=0.0)
 
 
 def test_sim_bullet_never_imports_mirror_analysis_or_gymnasium() -> None:

@@ -1,0 +1,256 @@
+"""Table 1 under every reading of the paper's test, and under the SOM schedule read literally.
+
+The paper counts errors "in 1000 cases where the robot has each time been placed in random
+start positions", the behaviour held fixed, without saying where the robot is placed. The
+same trained hierarchy faces the Table 1 protocol under every reading of that sentence
+(`sim_bullet.placements.PLACEMENTS`), and a second hierarchy, sharing the first one's
+trained HM area but with its SOM area trained with the paper's schedule sentence read
+literally (`analyses.common.LITERAL_SIGMA_KNOTS`), faces it under the primary reading.
+For each, the paper's facts are checked: the ordering 'lift' < 'go' < 'pick' and the most
+failing unit of each behaviour ('go': forward -, 'pick': right -, 'lift': backward +).
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from mirror_analysis.encoding import ACTIONS, WORDS
+from mirror_analysis.experiments import PAPER_TABLE1, SIGNS, table1_counts, table1_protocol
+from mirror_analysis.plots.table1 import plot_table1_readings
+from mirror_analysis.statistics import summarise
+from sim_bullet.placements import PLACEMENTS
+
+from . import table1
+from .common import LITERAL_SIGMA_KNOTS, Subject, cached_frame
+from .entry import entry_points
+from .report import Report
+
+NAME = "table1_readings"
+TITLE = "Table 1: the readings of the paper's test"
+PRIMARY = table1.PRIMARY
+#: The networks compared (the ``network`` column): the hierarchy under every reading; the
+#: hierarchy with the literal SOM schedule under the primary reading.
+HIERARCHY = "hierarchy"
+LITERAL = "hierarchy, literal SOM schedule"
+NETWORKS = (HIERARCHY, LITERAL)
+LITERAL_KIND = "hierarchy-literal-som"
+INPUTS = ("demonstrations", "hierarchy", LITERAL_KIND, "teacher")
+#: What each reading places the robot at (the section's text).
+READINGS: dict[str, str] = {
+    "teacher_visits": "states the teacher visits while performing the behaviour (a held-out "
+    "demonstration stream)",
+    "episode_starts": "the behaviour's episode start states (`Teacher.sample_start_state`)",
+    "authors_box": "the authors' placement routine with their docking experiment's values: "
+    "x ~ U[0, 16), y ~ U[-12, 12), phi = 0",
+    "authors_box_any_heading": "the same box with phi ~ U[-pi, pi)",
+    "free_space": "uniform over the robot's free space, phi ~ U[-pi, pi)",
+}
+#: The paper's ordering of the behaviours by errors, best first.
+PAPER_ORDER = tuple(sorted(PAPER_TABLE1, key=lambda w: PAPER_TABLE1[w][0]))
+UNIT_COLUMNS = [f"{'minus' if s == '-' else 'plus'}_{u}" for u in ACTIONS for s in SIGNS]
+
+
+def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
+    """Every Table 1 step of one subject: each reading with the hierarchy, and the primary
+    reading with the literal-SOM hierarchy (columns ``seed, network, reading`` first)."""
+
+    def compute() -> pd.DataFrame:
+        runs = [(HIERARCHY, subject.network, r) for r in PLACEMENTS]
+        runs.append((LITERAL, subject.hierarchy_literal_som, PRIMARY))
+        parts = []
+        for network, model, reading in runs:
+            out = table1_protocol(model, table1.states(subject, reading))
+            out.insert(0, "reading", reading)
+            out.insert(0, "network", network)
+            parts.append(out)
+        out = pd.concat(parts, ignore_index=True)
+        out.insert(0, "seed", subject.seed)
+        return out
+
+    entry = subject.result_entry(
+        NAME,
+        inputs=INPUTS,
+        settings={"readings": list(PLACEMENTS), "primary": PRIMARY},
+    )
+    return {f"{NAME}_steps": cached_frame(entry, compute)}
+
+
+# -- across seeds -------------------------------------------------------------------------
+def sensitivity(steps: pd.DataFrame) -> pd.DataFrame:
+    """Errors per reading x behaviour (mean over seeds, 95 % t interval) and the most
+    failing unit (largest mean count over seeds; ties to the first unit, '-' before '+')."""
+    by = ["network", "reading"]
+    counts = table1_counts(steps, by=[*by, "seed"])
+    summary = summarise(counts, "errors", [*by, "behaviour"])
+    keys = [*by, "behaviour"]
+    grouped = counts.groupby(keys, sort=False)
+    units = grouped[UNIT_COLUMNS].mean()
+    steps_per = grouped["steps"].mean().rename("steps")
+    worst_col = units.idxmax(axis=1).where(units.max(axis=1) > 0)
+    worst = pd.DataFrame(
+        {
+            "worst_unit": worst_col.map(lambda c: c.split("_", 1)[1], na_action="ignore"),
+            "worst_sign": worst_col.map(lambda c: "-" if c.startswith("minus") else "+", "ignore"),
+            "worst_count": units.max(axis=1),
+        }
+    )
+    out = summary.merge(steps_per.reset_index(), on=keys).merge(worst.reset_index(), on=keys)
+    out["paper_errors"] = out["behaviour"].map(lambda w: PAPER_TABLE1[w][0])
+    out["paper_worst"] = out["behaviour"].map(lambda w: "{1} {2}{3}".format(*PAPER_TABLE1[w]))
+    out = out.rename(columns={"mean": "errors", "ci_low": "errors_low", "ci_high": "errors_high"})
+    out = out.rename(columns={"n": "seeds"})
+    rank = {
+        "network": {n: k for k, n in enumerate(NETWORKS)},
+        "reading": {r: k for k, r in enumerate(PLACEMENTS)},
+        "behaviour": {w: k for k, w in enumerate(WORDS)},
+    }
+    order = np.lexsort([out[c].map(rank[c]).to_numpy() for c in reversed(keys)])
+    cols = [
+        *keys,
+        "steps",
+        "seeds",
+        "errors",
+        "errors_low",
+        "errors_high",
+        "sd",
+        "worst_unit",
+        "worst_sign",
+        "worst_count",
+        "paper_errors",
+        "paper_worst",
+    ]
+    return out.iloc[order][cols].reset_index(drop=True)
+
+
+def facts(table: pd.DataFrame) -> pd.DataFrame:
+    """Which of the paper's facts hold per network and reading, from :func:`sensitivity`.
+
+    ``ordering``: the behaviours by mean errors, best first; ``ordering_as_paper``: strictly
+    'lift' < 'go' < 'pick'; ``<word>_worst``: this model's most failing unit; ``<word>_as_paper``:
+    it is the paper's (unit and sign); ``facts_held`` of ``facts``.
+    """
+    rows = []
+    for (network, reading), group in table.groupby(["network", "reading"], sort=False):
+        g = group.set_index("behaviour")
+        mean = g["errors"]
+        order = sorted(mean.index, key=lambda w: (mean[w], WORDS.index(w)))
+        complete = set(PAPER_ORDER) <= set(mean.index)
+        strict = complete and all(mean[a] < mean[b] for a, b in itertools.pairwise(PAPER_ORDER))
+        row: dict[str, Any] = {
+            "network": network,
+            "reading": reading,
+            "ordering": " < ".join(f"{w} ({mean[w]:.1f})" for w in order),
+            "ordering_as_paper": bool(strict),
+        }
+        held = [row["ordering_as_paper"]]
+        for word in WORDS:
+            if word not in g.index:
+                row[f"{word}_worst"], row[f"{word}_as_paper"] = "-", False
+            else:
+                unit, sign = g.at[word, "worst_unit"], g.at[word, "worst_sign"]
+                has = isinstance(unit, str)
+                row[f"{word}_worst"] = (
+                    f"{unit} {sign}{g.at[word, 'worst_count']:.1f}" if has else "none"
+                )
+                ref = PAPER_TABLE1[word]
+                row[f"{word}_as_paper"] = bool(has and (unit, sign) == (ref[1], ref[2]))
+            held.append(row[f"{word}_as_paper"])
+        row["facts_held"] = int(sum(held))
+        row["facts"] = len(held)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _sentence(row: pd.Series) -> str:
+    units = "; ".join(
+        f"'{w}' {row[f'{w}_worst']} "
+        + (
+            "(as the paper)"
+            if row[f"{w}_as_paper"]
+            else f"(paper: {PAPER_TABLE1[w][1]} {PAPER_TABLE1[w][2]})"
+        )
+        for w in WORDS
+    )
+    order = "holds" if row["ordering_as_paper"] else "does not hold"
+    return (
+        f"- `{row['reading']}` ({row['network']}): {row['ordering']}; the ordering "
+        f"'lift' < 'go' < 'pick' {order}. Most failing units: {units}. "
+        f"{row['facts_held']} of {row['facts']} facts hold."
+    )
+
+
+def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
+    steps = frames[f"{NAME}_steps"]
+    table = sensitivity(steps)
+    checks = facts(table)
+    counts = table1_counts(steps, by=["network", "reading", "seed"])
+    literal = counts["network"] == LITERAL
+    counts["reading"] = counts["reading"].where(~literal, counts["reading"] + ", literal SOM")
+    order = [*PLACEMENTS, f"{PRIMARY}, literal SOM"]
+    order = [c for c in order if c in set(counts["reading"])]
+    n_steps = int(table["steps"].iloc[0])
+    readings = "\n".join(
+        f"- `{r}`{' (primary)' if r == PRIMARY else ''}: {READINGS[r]}" for r in PLACEMENTS
+    )
+    primary = (
+        f"The primary reading is `{PRIMARY}`: it is the authors' own placement routine (their "
+        "simulator draws x ~ U[x_min, x_max), y ~ U[-w/2, w/2) and phi fixed or uniform), "
+        "with the only values they published (their docking experiment: x < 16, |y| < 12, "
+        "phi = 0); the imitation script's values are not published. Every reading rejects "
+        "states where the robot cannot stand (a wall or the table under its footprint). "
+        "The literal SOM schedule is "
+        + ", ".join(f"({f:.9g}, {s:g})" for f, s in LITERAL_SIGMA_KNOTS)
+        + " (fraction of training, sigma): 12 -> 0.1 over the first 10 % of the steps, back "
+        "to 1, then 1 -> 0.01; the default reads the sentence as 12 -> 1 -> 0.01."
+    )
+    sentences = "\n".join(_sentence(r) for _, r in checks.iterrows())
+    cmp = table[table["reading"] == PRIMARY].pivot_table(
+        index="behaviour", columns="network", values="errors", sort=False
+    )
+    literal_txt = ""
+    if set(NETWORKS) <= set(cmp.columns):
+        literal_txt = (
+            "Under the primary reading the literal SOM schedule gives "
+            + ", ".join(
+                f"'{w}' {cmp.at[w, LITERAL]:.1f} (default schedule {cmp.at[w, HIERARCHY]:.1f})"
+                for w in WORDS
+                if w in cmp.index
+            )
+            + f" errors per {n_steps} steps."
+        )
+    body = "\n\n".join(
+        [
+            __doc__.split("\n\n", 1)[1].strip(),
+            readings,
+            primary,
+            f"Errors per {n_steps} steps per behaviour, mean over "
+            f"{int(table['seeds'].max())} seed(s) with a 95 % t interval, and the most "
+            "failing unit (largest mean count; '-' wrongly inactive, '+' wrongly active):",
+            report.table("table1_sensitivity", table, digits=1),
+            report.table("table1_sensitivity_facts", checks, digits=1),
+            report.figure(
+                "table1_readings",
+                plot_table1_readings(data=counts, hue="reading", order=order),
+                "Table 1 errors per reading and behaviour across seeds (95 % t interval); "
+                "the paper's figures as markers",
+            ),
+            "Which of the paper's facts hold under each reading:\n\n" + sentences,
+            literal_txt,
+        ]
+    )
+    report.section(NAME, TITLE, body)
+    return {
+        "table1_sensitivity": table.to_dict(orient="records"),
+        "table1_sensitivity_facts": checks.to_dict(orient="records"),
+    }
+
+
+run, main = entry_points(NAME)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
