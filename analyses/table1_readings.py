@@ -18,8 +18,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.encoding import ACTIONS, WORDS
-from mirror_analysis.experiments import PAPER_TABLE1, SIGNS, table1_counts, table1_protocol
+from mirror_analysis.encoding import WORDS
+from mirror_analysis.experiments import (
+    PAPER_TABLE1,
+    mean_worst_unit,
+    table1_counts,
+    table1_protocol,
+)
 from mirror_analysis.plots.table1 import plot_table1_readings
 from mirror_analysis.statistics import summarise
 from sim_bullet.placements import PLACEMENTS
@@ -51,7 +56,6 @@ READINGS: dict[str, str] = {
 }
 #: The paper's ordering of the behaviours by errors, best first.
 PAPER_ORDER = tuple(sorted(PAPER_TABLE1, key=lambda w: PAPER_TABLE1[w][0]))
-UNIT_COLUMNS = [f"{'minus' if s == '-' else 'plus'}_{u}" for u in ACTIONS for s in SIGNS]
 
 
 def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
@@ -88,17 +92,11 @@ def sensitivity(steps: pd.DataFrame) -> pd.DataFrame:
     summary = summarise(counts, "errors", [*by, "behaviour"])
     keys = [*by, "behaviour"]
     grouped = counts.groupby(keys, sort=False)
-    units = grouped[UNIT_COLUMNS].mean()
     steps_per = grouped["steps"].mean().rename("steps")
-    worst_col = units.idxmax(axis=1).where(units.max(axis=1) > 0)
     worst = pd.DataFrame(
-        {
-            "worst_unit": worst_col.map(lambda c: c.split("_", 1)[1], na_action="ignore"),
-            "worst_sign": worst_col.map(lambda c: "-" if c.startswith("minus") else "+", "ignore"),
-            "worst_count": units.max(axis=1),
-        }
+        [{**dict(zip(keys, k, strict=True)), **mean_worst_unit(g)} for k, g in grouped]
     )
-    out = summary.merge(steps_per.reset_index(), on=keys).merge(worst.reset_index(), on=keys)
+    out = summary.merge(steps_per.reset_index(), on=keys).merge(worst, on=keys)
     out["paper_errors"] = out["behaviour"].map(lambda w: PAPER_TABLE1[w][0])
     out["paper_worst"] = out["behaviour"].map(lambda w: "{1} {2}{3}".format(*PAPER_TABLE1[w]))
     out = out.rename(columns={"mean": "errors", "ci_low": "errors_low", "ci_high": "errors_high"})

@@ -164,18 +164,33 @@ def table1_counts(data: pd.DataFrame, by: Sequence[str] | None = None) -> pd.Dat
         for unit in ACTIONS:
             row[f"minus_{unit}"] = counts[(unit, "-")]
             row[f"plus_{unit}"] = counts[(unit, "+")]
-        row.update(_worst(counts))
+        worst = _worst(counts)
+        row.update(worst, worst_count=int(worst["worst_count"]))
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def _worst(counts: Mapping[tuple[str, str], int]) -> dict[str, Any]:
+def _worst(counts: Mapping[tuple[str, str], float]) -> dict[str, Any]:
     best_unit, best_sign, best = None, None, 0
     for unit in ACTIONS:
         for sign in SIGNS:
             if counts[(unit, sign)] > best:
                 best_unit, best_sign, best = unit, sign, counts[(unit, sign)]
-    return {"worst_unit": best_unit, "worst_sign": best_sign, "worst_count": int(best)}
+    return {"worst_unit": best_unit, "worst_sign": best_sign, "worst_count": best}
+
+
+def count_column(unit: str, sign: str) -> str:
+    """The :func:`table1_counts` column of ``unit``'s ``sign`` errors: ``minus_<unit>`` or
+    ``plus_<unit>``."""
+    return f"{'minus' if sign == '-' else 'plus'}_{unit}"
+
+
+def mean_worst_unit(rows: pd.DataFrame) -> dict[str, Any]:
+    """The most failing unit over several :func:`table1_counts` rows (e.g. seeds): the unit
+    and sign with the largest mean count, ``worst_count`` that mean (ties as in
+    :func:`table1_counts`; no errors: ``None``, ``None``, 0)."""
+    means = {(u, s): float(rows[count_column(u, s)].mean()) for u in ACTIONS for s in SIGNS}
+    return _worst(means)
 
 
 def _cell(errors: float, unit: str | None, sign: str | None, count: float) -> str:
@@ -193,11 +208,16 @@ def format_table1(
     """Table 1 as Markdown, this model's figures beside the paper's.
 
     ``counts`` is :func:`table1_counts` output. With several rows per behaviour (seeds),
-    the cell shows the mean errors, the most frequent worst unit/sign and the mean of its
-    count over the rows where it was the worst, plus the number of rows; the paper's
-    counts are per 1000 steps, so ``steps`` is shown too.
+    the cell shows the mean errors, the most failing unit over the rows
+    (:func:`mean_worst_unit`: the largest mean count) with that mean count, and the number
+    of rows; the paper's counts are per 1000 steps, so ``steps`` is shown too.
     """
-    needed = ["behaviour", "steps", "errors", "worst_unit", "worst_sign", "worst_count"]
+    needed = [
+        "behaviour",
+        "steps",
+        "errors",
+        *(count_column(u, s) for u in ACTIONS for s in SIGNS),
+    ]
     counts = check_table(counts, needed, "counts")
     lines = [
         "| Performing | steps | errors (this model) | errors (paper, 1000 steps) |",
@@ -217,15 +237,10 @@ def format_table1(
 
 
 def _cell_from_rows(rows: pd.DataFrame) -> str:
-    errors = float(rows["errors"].mean())
-    worst = rows.dropna(subset=["worst_unit"])
-    if len(worst) == 0:
-        return _cell(errors, None, None, 0)
-    pairs = list(zip(worst["worst_unit"], worst["worst_sign"], strict=True))
-    unit, sign = max(sorted(set(pairs)), key=pairs.count)
-    mask = [(u, s) == (unit, sign) for u, s in pairs]
-    count = float(worst.loc[mask, "worst_count"].mean())
-    text = _cell(errors, unit, sign, count)
+    worst = mean_worst_unit(rows)
+    text = _cell(
+        float(rows["errors"].mean()), worst["worst_unit"], worst["worst_sign"], worst["worst_count"]
+    )
     return text if len(rows) == 1 else f"{text}, mean of {len(rows)}"
 
 

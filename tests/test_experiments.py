@@ -18,7 +18,9 @@ from mirror_analysis.experiments import (
     behaviour_step,
     confusion,
     confusion_wide,
+    count_column,
     format_table1,
+    mean_worst_unit,
     recognition_accuracy,
     recognition_steps,
     states_from_demonstrations,
@@ -104,6 +106,24 @@ def test_format_table1_prints_the_paper_beside():
     assert PAPER_TABLE1["go"] == (242, "forward", "-", 205)
     seeds = table1_counts(pd.concat([HAND.assign(seed=s) for s in (0, 1)]), by=["seed"])
     assert "mean of 2" in format_table1(seeds)
+
+
+def test_the_most_failing_unit_over_seeds_is_the_largest_mean_count():
+    # 'forward -' is the worst unit of two seeds out of three, 'right -' has the largest mean
+    rows = []
+    for seed, (fwd, right) in enumerate([(10, 0), (10, 0), (0, 100)]):
+        row = {"seed": seed, "behaviour": "go", "steps": 1000, "errors": fwd + right}
+        row.update({count_column(u, sg): 0 for u in ACTIONS for sg in ("-", "+")})
+        row.update({"minus_forward": fwd, "minus_right": right})
+        row.update({"plus_backward": fwd + right // 2, "plus_left": right // 2})
+        rows.append(row)
+    counts = pd.DataFrame(rows)
+    worst = mean_worst_unit(counts)
+    assert (worst["worst_unit"], worst["worst_sign"]) == ("right", "-")
+    assert worst["worst_count"] == pytest.approx(100 / 3)
+    assert "| 'go' | 1000 x 3 | 40 (right, -33.3), mean of 3 |" in format_table1(counts)
+    none = mean_worst_unit(counts.assign(**{c: 0 for c in counts if c.startswith(("m", "p"))}))
+    assert none == {"worst_unit": None, "worst_sign": None, "worst_count": 0}
 
 
 @pytest.mark.parametrize(
@@ -247,6 +267,6 @@ def test_experiments_refuse_bad_input(net, toy):
     with pytest.raises(ValueError, match="n_per_behaviour"):
         states_from_demonstrations(toy[1], 0, np.random.default_rng(0))
     with pytest.raises(ValueError, match="lacks columns"):
-        format_table1(table1_counts(HAND).drop(columns="worst_sign"))
+        format_table1(table1_counts(HAND).drop(columns="minus_forward"))
     with pytest.raises(ValueError, match="unknown recognised 'jump'"):
         confusion(pd.DataFrame({"behaviour": ["go"], "recognised": ["jump"]}))

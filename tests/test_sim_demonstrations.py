@@ -188,11 +188,12 @@ def test_cache_roundtrip_and_corruption(
     assert rebuilt.loc[0, "x"] == first.loc[0, "x"]
 
 
-def test_cache_key_depends_on_configuration(tmp_path: Path) -> None:
+def test_cache_key_depends_on_configuration(_isolated_cache: Path) -> None:
     a = DemonstrationConfig(n_steps=100, seed=1)
     b = DemonstrationConfig(n_steps=100, seed=1, teacher=TeacherConfig(lift_steps=30))
     c = DemonstrationConfig(n_steps=100, seed=1, mode="continue")
-    paths = {demonstration_cache_path(x, tmp_path) for x in (a, b, c)}
+    # the session's cache: its docking learners are trained once for all the tests
+    paths = {demonstration_cache_path(x, _isolated_cache) for x in (a, b, c)}
     assert len(paths) == 3
 
 
