@@ -4,14 +4,17 @@ A :class:`Probe` names an area and a signal (Nengo style: probe targets are chec
 against what each area can record). :func:`record` drives the network through trials
 (episodes of demonstration steps) in any of the paper's conditions and the controls it
 lacks, and returns a :class:`Recording`: read-only arrays for speed and a long-form pandas
-DataFrame (``seed, area, signal, unit, row, col, condition, behaviour, action, episode,
-step, value``) for analysis.
+DataFrame (:data:`FRAME_COLUMNS`: ``seed, area, signal, unit, row, col, condition,
+behaviour, instruction, teacher_action, produced_action, x, y, phi, episode, step, value``)
+for analysis.
 
 Conditions (DESIGN.md section 8):
 
 - ``observation``: recognition input, vision + the teacher's motor command, language silent;
 - ``execution``: performance input, vision + the instruction, motor silent (steps 1 and 2);
-- ``vision_only``: vision alone (motor and language silent);
+- ``vision_only``: vision alone (motor and language silent): scene presentation;
+- ``motor_only``: the teacher's motor command alone (vision and language silent): the
+  observed action without the scene;
 - ``language_only``: the instruction alone (vision and motor silent);
 - ``null``: every input silent, the baseline (f(0) = 1/65 on the HM area, not 0).
 """
@@ -29,7 +32,7 @@ from .encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
 from .layout import N_PHONEME_FEATURES, N_PHONEME_ROWS
 from .network import MirrorNetwork
 
-CONDITIONS = ("observation", "execution", "vision_only", "language_only", "null")
+CONDITIONS = ("observation", "execution", "vision_only", "motor_only", "language_only", "null")
 
 #: The targets of a recognition pass and of a performance pass: (area, signal) pairs.
 RECOGNITION_TARGETS = (
@@ -48,13 +51,46 @@ PERFORMANCE_TARGETS = (
 #: The input codes of a condition (silenced inputs are zeros), recordable in every one.
 INPUT_TARGETS = (("input", "vision"), ("input", "motor"), ("input", "language"))
 #: Conditions given as a recognition pass; all others are performance passes.
-RECOGNITION_CONDITIONS = ("observation", "vision_only")
+RECOGNITION_CONDITIONS = ("observation", "vision_only", "motor_only")
+#: Conditions that give the instruction (the word) as input.
+INSTRUCTED_CONDITIONS = ("execution", "language_only")
 #: What each condition lets each area record.
 PROBEABLE: dict[str, tuple[tuple[str, str], ...]] = {
     c: (RECOGNITION_TARGETS if c in RECOGNITION_CONDITIONS else PERFORMANCE_TARGETS) + INPUT_TARGETS
     for c in CONDITIONS
 }
 TRIAL_COLUMNS = ("episode", "step", "behaviour", "vision_x", "vision_y", "vision_phi", "action")
+#: The columns of the long-form table (:meth:`Recording.to_frame`).
+FRAME_COLUMNS = (
+    "seed",
+    "area",
+    "signal",
+    "unit",
+    "row",
+    "col",
+    "condition",
+    "behaviour",
+    "instruction",
+    "teacher_action",
+    "produced_action",
+    "x",
+    "y",
+    "phi",
+    "episode",
+    "step",
+    "value",
+)
+
+
+_CATEGORICAL = (
+    "area",
+    "signal",
+    "condition",
+    "behaviour",
+    "instruction",
+    "teacher_action",
+    "produced_action",
+)
 
 
 @dataclass(frozen=True)
@@ -94,41 +130,59 @@ def condition_inputs(
         trials["vision_phi"].to_numpy(float),
         codes,
     )
-    if condition in ("language_only", "null"):
+    if condition in ("motor_only", "language_only", "null"):
         vision = np.zeros((n, lay.n_vision))
     motor = encode_motor(list(trials["action"]), codes)
-    if condition != "observation":
+    if condition not in ("observation", "motor_only"):
         motor = np.zeros((n, lay.n_motor))
     language = encode_word(list(trials["behaviour"]), codes)
-    if condition not in ("execution", "language_only"):
+    if condition not in INSTRUCTED_CONDITIONS:
         language = np.zeros((n, lay.n_language))
     return vision, motor, language
 
 
-def _signals(net: MirrorNetwork, trials: pd.DataFrame, condition: str) -> dict[str, np.ndarray]:
+def _signals(
+    net: MirrorNetwork, trials: pd.DataFrame, condition: str
+) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
+    """The recordable signals of ``condition`` and the actions the network produced (None
+    in a recognition pass, which produces none)."""
     vision, motor, language = condition_inputs(net, trials, condition)
+    produced = None
     if condition in RECOGNITION_CONDITIONS:
         rec = net.recognise(vision, motor)
         values = (rec.hm_r, rec.som_distance, rec.som_winner, rec.language)
     else:
         perf = net.perform(vision, language)
         values = (perf.hm_r1, perf.som_distance, perf.som_winner, perf.hm_r2, perf.motor)
+        produced = np.asarray(perf.action, dtype=object).reshape(len(trials))
     values = (*values, vision, motor, language)
     out = {f"{a}.{s}": v for (a, s), v in zip(PROBEABLE[condition], values, strict=True)}
-    return {k: np.asarray(v, dtype=np.float32).reshape(len(trials), -1) for k, v in out.items()}
+    arrays = {k: np.asarray(v, dtype=np.float32).reshape(len(trials), -1) for k, v in out.items()}
+    return arrays, produced
 
 
 @dataclass
 class Recording:
-    """What :func:`record` measured: arrays ``(condition, probe) -> (n_steps, n_units)``."""
+    """What :func:`record` measured: arrays ``(condition, probe) -> (n_steps, n_units)``,
+    and per performance condition the action the network produced at each step
+    (``produced``)."""
 
     seed: int
     trials: pd.DataFrame
     arrays: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
     shapes: dict[str, tuple[int, int]] = field(default_factory=dict)
+    produced: dict[str, np.ndarray] = field(default_factory=dict)
 
     def to_frame(self, keys: Iterable[tuple[str, str]] | None = None) -> pd.DataFrame:
-        """The long-form table of the chosen (condition, probe) arrays (default: all)."""
+        """The long-form table of the chosen (condition, probe) arrays (default: all).
+
+        Columns :data:`FRAME_COLUMNS`: ``behaviour`` is the behaviour the trial's step comes
+        from; ``instruction`` the word given as input (missing where the condition gives
+        none); ``teacher_action`` the teacher's action at that step (the observed motor
+        command where the condition feeds it in); ``produced_action`` the network's action
+        in that condition (missing in a recognition pass); ``x, y, phi`` the robot's state at
+        the step (missing if the trials lack those columns).
+        """
         parts = [self._long(c, p) for c, p in (keys or self.arrays)]
         return pd.concat(parts, ignore_index=True)
 
@@ -139,6 +193,17 @@ class Recording:
         unit = np.tile(np.arange(n_units), n_steps)
         area, signal = probe.split(".")
         t = self.trials
+
+        def per_step(values: np.ndarray) -> np.ndarray:
+            return np.repeat(np.asarray(values), n_units)
+
+        missing = np.full(n_steps, None, dtype=object)
+        instruction = t["behaviour"].to_numpy() if condition in INSTRUCTED_CONDITIONS else missing
+        produced = self.produced.get(condition, missing)
+        pose = {
+            c: t[c].to_numpy(np.float64) if c in t else np.full(n_steps, np.nan)
+            for c in ("x", "y", "phi")
+        }
         frame = pd.DataFrame(
             {
                 "seed": np.int32(self.seed),
@@ -148,15 +213,18 @@ class Recording:
                 "row": (unit // cols).astype(np.int16),
                 "col": (unit % cols).astype(np.int16),
                 "condition": condition,
-                "behaviour": np.repeat(t["behaviour"].to_numpy(), n_units),
-                "action": np.repeat(t["action"].to_numpy(), n_units),
-                "episode": np.repeat(t["episode"].to_numpy(), n_units).astype(np.int32),
-                "step": np.repeat(t["step"].to_numpy(), n_units).astype(np.int32),
+                "behaviour": per_step(t["behaviour"].to_numpy()),
+                "instruction": per_step(instruction),
+                "teacher_action": per_step(t["action"].to_numpy()),
+                "produced_action": per_step(produced),
+                **{c: per_step(v) for c, v in pose.items()},
+                "episode": per_step(t["episode"].to_numpy()).astype(np.int32),
+                "step": per_step(t["step"].to_numpy()).astype(np.int32),
                 "value": data.ravel(),
             }
         )
         if categorical:
-            for col in ("area", "signal", "condition", "behaviour", "action"):
+            for col in _CATEGORICAL:
                 frame[col] = frame[col].astype("category")
         return frame
 
@@ -191,7 +259,8 @@ def record(
     """Record ``probes`` (default: everything each condition offers) over ``trials``.
 
     ``trials`` has one row per step: ``episode, step, behaviour, vision_x, vision_y,
-    vision_phi, action`` (the demonstration schema); ``seed`` labels the subject.
+    vision_phi, action`` (the demonstration schema; its ``x, y, phi``, when present, enter
+    the long-form table); ``seed`` labels the subject.
     """
     check_table(trials, TRIAL_COLUMNS, "trials")
     for col, choices in (("behaviour", WORDS), ("action", ACTIONS)):
@@ -222,7 +291,10 @@ def record(
         wanted = [Probe(a, s) for a, s in PROBEABLE[condition]] if probes is None else probes
         for p in wanted:
             p.check(condition)
-        signals = _signals(net, out.trials, condition)
+        signals, produced = _signals(net, out.trials, condition)
+        if produced is not None:
+            produced.setflags(write=False)
+            out.produced[condition] = produced
         for p in wanted:
             arr = signals[p.name]
             arr.setflags(write=False)

@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest import tiny_network_config, toy_pair
+from scipy import stats
 
 from mirror_analysis import MirrorNetwork
 from mirror_analysis import classify as C
@@ -262,6 +263,20 @@ def test_bad_inputs_are_refused(built, classes):
         C.rf_enrichment(classes.drop(columns="in_motor_rf"))
     with pytest.raises(ValueError, match="unknown class 'unmodulated'"):
         C.rf_enrichment(classes, cls="unmodulated")
+
+
+def test_modulation_p_values_equal_scipys_wilcoxon():
+    rng = np.random.default_rng(4)
+    clean = rng.normal(0.02, 0.05, (12, 3))  # no ties or zeros: the exact distribution
+    tied = np.round(rng.normal(0.02, 0.05, (70, 3)), 2)  # ties, zeros, 70 > 50: normal approx
+    for d, method in ((clean, "exact"), (tied, "approx")):
+        out = C.modulation(d)
+        for j in range(d.shape[1]):
+            ref = stats.wilcoxon(d[:, j], method=method)
+            assert out["p"][j] == pytest.approx(ref.pvalue, rel=1e-12)
+            assert out["stat"][j] == pytest.approx(ref.statistic)
+    # a unit whose changes are all zero has nothing to test
+    assert C.modulation(np.zeros((6, 2)))["p"].tolist() == [1.0, 1.0]
 
 
 def test_statistics_helpers():
