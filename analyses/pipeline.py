@@ -21,7 +21,7 @@ import pandas as pd
 
 import mirror_analysis
 from mirror_analysis._threads import single_blas_thread
-from mirror_analysis.statistics import CLAIM_COLUMNS
+from mirror_analysis.statistics import CLAIM_COLUMNS, is_testable
 from sim_bullet.workers import cap_workers
 
 from . import architectures, closed_loop, figures, recognition, table1, table1_readings, training
@@ -298,14 +298,23 @@ def claims_section(report: Report, findings: dict[str, Any]) -> dict[str, Any]:
     if list(table.columns) != list(CLAIM_COLUMNS):
         raise ValueError(f"claims must have the columns {CLAIM_COLUMNS}, got {list(table.columns)}")
     passed = int((table["result"] == "pass").sum())
+    testable = int(table["result"].map(is_testable).sum())
+    untestable = len(table) - testable
+    headline = f"{passed} of {testable} testable claims pass on these networks."
+    if untestable:
+        headline += (
+            f" {untestable} cannot be tested yet: their tests cannot reach the level with "
+            "this number of seeds (each row says how many it needs)."
+        )
     body = "\n\n".join(
         [
             "Each claim the paper makes about its model (sections 3 and 4), restated as a "
             "test on the trained networks of every seed; the sections above give the "
             "details. A claim passes when its test rejects the null hypothesis at the stated "
-            "level in the claimed direction.",
+            "level in the claimed direction; a row that says 'needs >= N seeds' has too few "
+            "seeds for its test to reach that level, and is neither a pass nor a fail.",
             report.table("claims", table),
-            f"{passed} of {len(table)} claims pass on these networks.",
+            headline,
         ]
     )
     report.section(CLAIMS, "The paper's claims, tested", body)

@@ -31,7 +31,7 @@ from mirror_analysis.experiments import (
     worst_unit_agreement,
 )
 from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
-from mirror_analysis.statistics import claim_row
+from mirror_analysis.statistics import claim_row, seeds_needed
 
 from .common import Subject, derived_seed
 from .entry import entry_points
@@ -128,6 +128,7 @@ def braces_claims(agreement: pd.DataFrame) -> list[dict[str, Any]]:
                 effect_measure="Cohen's h (share of seeds vs 1/8)",
                 n=n,
                 alpha=ALPHA,
+                min_n=seeds_needed(ALPHA, p0),
             )
         )
     return out

@@ -236,6 +236,7 @@ def _claim(claim: str, test: str, result: dict[str, float], alpha: float) -> dic
         n=result["n"],
         alpha=alpha,
         supported=result["mean_difference"] != 0,
+        min_n=2,  # a paired t-test needs two seeds
     )
 
 

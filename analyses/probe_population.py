@@ -28,7 +28,7 @@ from mirror_analysis.population import (
     subspace_alignment,
 )
 from mirror_analysis.selectivity import seed_claim
-from mirror_analysis.statistics import summarise
+from mirror_analysis.statistics import result_phrase, summarise
 
 from .common import Subject
 from .entry import entry_points
@@ -189,7 +189,7 @@ def interpretation(
     r = rsa[(rsa["condition_a"] == "execution") & (rsa["condition_b"] == "observation")]
     rho = r.groupby("area")["spearman"].mean()
     parts = [
-        f"{rho[a]:.2f} on the {a} area (claim {claim_rows[a]['result']}ed, p = "
+        f"{rho[a]:.2f} on the {a} area (claim {result_phrase(claim_rows[a]['result'])}, p = "
         f"{claim_rows[a]['p_value']:.2g})"
         for a in rho.index
         if a in claim_rows

@@ -264,7 +264,7 @@ def interpretation(
         .mean()
     )
     verdict = {"pass": "passes", "fail": "fails"}
-    p_claim, o_claim, t_claim = (verdict[row["result"]] for row in claim_rows)
+    p_claim, o_claim, t_claim = (verdict.get(row["result"], row["result"]) for row in claim_rows)
     lines.append(
         f"SOM units' wins are {pur.loc['execution', 'observed']:.2f} pure in behaviour in "
         f"execution (null {pur.loc['execution', 'null_mean']:.2f}) and "

@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from mirror_analysis import classify as C
 from mirror_analysis.plots.units import (
@@ -26,8 +25,8 @@ from mirror_analysis.plots.units import (
 )
 from mirror_analysis.statistics import (
     claim_row,
-    mantel_haenszel,
     mean_ci,
+    odds_ratio,
     one_sample_test,
     summarise,
 )
@@ -134,35 +133,19 @@ def claim_mirror_majority(props: pd.DataFrame, observation: str, alpha: float) -
     claim = "most neurons display mirror neuron properties (sec. 3)"
     if observation != PRIMARY_OBSERVATION:
         claim += " [secondary: observation with the teacher's motor input]"
-    if len(frac) >= 2:
-        res = one_sample_test(frac, 0.5, "greater")
-        return claim_row(
-            claim,
-            f"one-sided one-sample t-test across {len(frac)} seeds of the mirror "
-            f"fraction among modulated HM units > 0.5 (observation: {label})",
-            statistic=res["t"],
-            p_value=res["p_value"],
-            effect_size=res["cohens_d"],
-            effect_measure="Cohen's d of (fraction - 0.5)",
-            n=len(frac),
-            alpha=alpha,
-            supported=res["mean"] > 0.5,
-        )
-    row = mf.iloc[0]
-    k, n = int(row["n"]), int(row["n_modulated"])
-    test = stats.binomtest(k, n, 0.5, alternative="greater") if n else None
-    p = float(test.pvalue) if test else float("nan")
+    res = one_sample_test(frac, 0.5, "greater") if len(frac) >= 2 else {}
     return claim_row(
         claim,
-        f"one-sided binomial test over the {n} modulated units of one seed of the "
-        f"mirror fraction > 0.5 (observation: {label})",
-        statistic=k,
-        p_value=p,
-        effect_size=k / n if n else float("nan"),
-        effect_measure="mirror fraction among modulated units",
-        n=n,
+        f"one-sided one-sample t-test across {len(frac)} seeds of the mirror "
+        f"fraction among modulated HM units > 0.5 (observation: {label})",
+        statistic=res.get("t", np.nan),
+        p_value=res.get("p_value", np.nan),
+        effect_size=res.get("cohens_d", np.nan),
+        effect_measure="Cohen's d of (fraction - 0.5)",
+        n=len(frac),
         alpha=alpha,
-        supported=n > 0 and k / n > 0.5,
+        supported=len(frac) > 0 and float(np.mean(frac)) > 0.5,
+        min_n=2,  # units of one seed are not replicates
     )
 
 
@@ -174,7 +157,7 @@ def claim_localised(loc: pd.DataFrame, alpha: float) -> dict[str, Any]:
         "differences in HM activation during recognition and performance are localised "
         "at the RF site of the active motor unit (sec. 3)"
     )
-    res = one_sample_test(log_e, 0.0, "greater") if len(log_e) else {"t": np.nan}
+    res = one_sample_test(log_e, 0.0, "greater") if len(log_e) >= 2 else {"t": np.nan}
     p = res.get("p_value", np.nan)
     return claim_row(
         claim,
@@ -188,29 +171,37 @@ def claim_localised(loc: pd.DataFrame, alpha: float) -> dict[str, Any]:
         n=len(log_e),
         alpha=alpha,
         supported=len(log_e) > 0 and np.mean(log_e) > 0,
+        min_n=2,
     )
 
 
 def claim_canonical_in_fields(enr: pd.DataFrame, alpha: float) -> dict[str, Any]:
-    """Claim 3: canonical (motor) units are enriched in the union of the motor fields."""
+    """Claim 3: canonical (motor) units are enriched in the union of the motor fields.
+
+    Seeds are the replicates, not units: each seed gives one log odds ratio of canonical vs
+    other modulated units inside vs outside the fields (Haldane-corrected when a cell is
+    empty), tested > 0 across seeds.
+    """
     g = enr[enr["observation"] == PRIMARY_OBSERVATION].sort_values("seed")
     tables = g[["a", "b", "c", "d"]].to_numpy(float).reshape(-1, 2, 2)
-    mh = mantel_haenszel(tables)
-    ratio = mh["odds_ratio"] if np.isfinite(mh["odds_ratio"]) else mh["odds_ratio_corrected"]
+    log_or = np.log([odds_ratio(t) for t in tables])
+    res = one_sample_test(log_or, 0.0, "greater") if len(log_or) >= 2 else {}
+    ratio = float(np.exp(np.mean(log_or))) if len(log_or) else float("nan")
     return claim_row(
         "the units in the motor units' RFs correspond to the canonical motor "
         "neurons, which do not have mirror properties (sec. 4)",
-        f"Cochran-Mantel-Haenszel test over {len(tables)} seeds (one-sided, odds "
-        "ratio > 1) of canonical ('motor') vs other modulated units inside vs outside the "
-        "union of the motor RFs (W_td >= 0.5 max); per seed Fisher's exact test in the table",
-        statistic=mh["chi2"],
-        p_value=mh["p_greater"],
+        f"one-sided one-sample t-test across {len(tables)} seeds of the log odds ratio > 0 "
+        "of canonical ('motor') vs other modulated units inside vs outside the union of "
+        "the motor RFs (W_td >= 0.5 max; Haldane-corrected where a cell is empty); per "
+        "seed Fisher's exact test in the table",
+        statistic=res.get("t", np.nan),
+        p_value=res.get("p_value", np.nan),
         effect_size=ratio,
-        effect_measure="Mantel-Haenszel odds ratio"
-        + (" (Haldane-corrected: a zero cell in every seed)" if ratio != mh["odds_ratio"] else ""),
+        effect_measure="odds ratio (geometric mean over seeds)",
         n=len(tables),
         alpha=alpha,
         supported=ratio > 1,
+        min_n=2,  # a seed's units are not replicates
     )
 
 

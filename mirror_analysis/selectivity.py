@@ -771,4 +771,5 @@ def seed_claim(
         n=n,
         alpha=alpha,
         supported=excess.mean() > 0,
+        min_n=1,  # one seed's permutation test can reach alpha
     )

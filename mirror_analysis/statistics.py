@@ -311,6 +311,25 @@ CLAIM_COLUMNS = (
 )
 
 
+def seeds_needed(alpha: float, floor_per_seed: float, factor: float = 1.0) -> int:
+    """The fewest seeds with which an exact test can reach ``p < alpha``: the smallest ``n``
+    with ``factor * floor_per_seed ** n < alpha``.
+
+    An exact sign-flip test has ``floor_per_seed = 1/2`` (``factor`` 2 when two-sided: 5
+    seeds one-sided at alpha = 0.05, 6 two-sided); a binomial test over seeds against a
+    chance rate ``p0``, ``floor_per_seed = p0``.
+    """
+    if not (0 < alpha < 1) or not (0 < floor_per_seed < 1) or factor <= 0:
+        raise ValueError(
+            f"seeds_needed(alpha={alpha!r}, floor_per_seed={floor_per_seed!r}, "
+            f"factor={factor!r}); expected alpha and floor_per_seed in (0, 1), factor > 0"
+        )
+    n = 1
+    while factor * floor_per_seed**n >= alpha:
+        n += 1
+    return n
+
+
 def claim_row(
     claim: str,
     test: str,
@@ -322,15 +341,21 @@ def claim_row(
     n: int,
     alpha: float,
     supported: bool = True,
+    min_n: int = 1,
 ) -> dict[str, object]:
     """One row of the claims table (:data:`CLAIM_COLUMNS`).
 
     The claim passes when ``p_value`` is finite and below ``alpha`` and the effect lies in
     the claimed direction (``supported``); an undefined test (NaN) fails: a claim passes
-    only on evidence.
+    only on evidence. With fewer seeds ``n`` than the test needs to be able to reach its
+    level (``min_n``, e.g. :func:`seeds_needed`), the result is ``'needs >= <min_n> seeds'``
+    instead: the row is untestable, neither a pass nor a fail.
     """
     p = float(p_value)
     passed = bool(np.isfinite(p) and p < alpha and supported)
+    result = "pass" if passed else "fail"
+    if int(n) < int(min_n):
+        result = f"needs >= {int(min_n)} seeds"
     return {
         "claim": claim,
         "test": test,
@@ -339,5 +364,15 @@ def claim_row(
         "effect_size": float(effect_size),
         "effect_measure": effect_measure,
         "n": int(n),
-        "result": "pass" if passed else "fail",
+        "result": result,
     }
+
+
+def is_testable(result: str) -> bool:
+    """Whether a claims-table result is a test outcome ('pass' or 'fail'), not 'needs ...'."""
+    return result in ("pass", "fail")
+
+
+def result_phrase(result: str) -> str:
+    """A claims-table result for a sentence: 'passed', 'failed' or 'needs >= N seeds'."""
+    return {"pass": "passed", "fail": "failed"}.get(result, result)

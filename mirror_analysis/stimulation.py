@@ -51,7 +51,7 @@ from ._validation import (
 from .encoding import ACTIONS, language_rows
 from .network import MirrorNetwork, Performance
 from .perturb import Perturbation
-from .statistics import claim_row
+from .statistics import claim_row, seeds_needed
 
 #: Where a stimulation can be applied in performance, in the order the pass reaches them.
 STIM_SITES = ("HM.r1", "SOM.distance", "HM.r2")
@@ -656,8 +656,9 @@ def sign_flip_claim(
     """One row of the claims table from per-seed differences (:func:`sign_flip_test`).
 
     ``differences`` holds one value per seed, oriented so that the claim predicts
-    ``alternative``; NaN values (a seed where the measure is undefined) are dropped, and a
-    claim without any value fails with NaN statistics.
+    ``alternative``; NaN values (a seed where the measure is undefined) are dropped. With
+    fewer values than the exact test needs to reach ``alpha`` (5 one-sided at 0.05, 6
+    two-sided) the row says so (``'needs >= N seeds'``) instead of failing.
     """
     x = np.asarray(differences, dtype=float).ravel()
     x = x[np.isfinite(x)]
@@ -674,6 +675,7 @@ def sign_flip_claim(
         effect_measure=effect_measure,
         n=x.size,
         alpha=alpha,
+        min_n=seeds_needed(alpha, 0.5, 2.0 if alternative == "two-sided" else 1.0),
     )
 
 

@@ -413,7 +413,7 @@ def test_probe_lesions_section_reports_claims_from_the_numbers(net, tests_, tmp_
         if row["n"] >= 2:
             assert 0.0 <= row["p_value"] <= 1.0 and row["result"] in ("pass", "fail")
         else:
-            assert np.isnan(row["p_value"]) and row["result"] == "fail"
+            assert np.isnan(row["p_value"]) and row["result"] == "needs >= 2 seeds"
     text = (tmp_path / "probe_lesions.md").read_text()
     assert "where every curve ends." in text
     assert (tmp_path / "figures" / "probe_lesions_curves.png").exists()

@@ -64,10 +64,17 @@ def test_quick_preset_end_to_end_writes_the_whole_report(tmp_path, _isolated_cac
         assert section.splitlines()[0] in index, name
         assert "![" in section or name == pipeline.CLAIMS, f"{name} has no figure"
     claims = pd.read_csv(out / "tables" / "claims.csv")
-    assert set(claims["result"]) <= {"pass", "fail"} and len(claims) >= 10
+    assert len(claims) >= 10
+    # with too few seeds for an exact test the row says how many it needs
+    results = set(claims["result"])
+    assert results <= {"pass", "fail", "needs >= 2 seeds", "needs >= 5 seeds"}, results
+    assert "testable claims pass on these networks" in (out / "claims.md").read_text()
     defined = claims["p_value"].notna()
     assert claims.loc[defined, "p_value"].between(0, 1).all()
-    assert (claims.loc[~defined, "result"] == "fail").all()  # e.g. a t-test over one seed
+    # an undefined test never passes; a t-test over one seed says it needs two
+    assert (claims.loc[~defined, "result"] != "pass").all()
+    t_tests = claims["test"].str.contains("t-test across 1 seeds")
+    assert t_tests.any() and (claims.loc[t_tests, "result"] == "needs >= 2 seeds").all()
     assert len(summary["results"]["claims"]) == len(claims)
     assert summary["probing"]["episodes_per_behaviour"] == 6  # the quick probing preset
 
@@ -214,12 +221,14 @@ def test_claims_table_gathers_every_probing_section_and_refuses_none(tmp_path):
     findings = {
         "claims_a": [{**claim, "result": "pass"}],
         "claims_b": [{**claim, "result": "fail"}, {**claim, "result": "pass"}],
+        "claims_c": [{**claim, "n": 1, "result": "needs >= 2 seeds"}],
         "other": [1],
     }
     out = pipeline.claims_section(report, findings)
-    assert len(out["claims"]) == 3
+    assert len(out["claims"]) == 4
     text = (tmp_path / "r" / "claims.md").read_text()
-    assert "2 of 3 claims pass" in text
+    # the headline counts the testable rows only
+    assert "2 of 3 testable claims pass on these networks. 1 cannot be tested yet" in text
     with pytest.raises(ValueError, match="no probing section reported a claim"):
         pipeline.claims_section(report, {"other": 1})
 

@@ -7,7 +7,15 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from mirror_analysis.statistics import bootstrap_ci, mean_ci, summarise
+from mirror_analysis.statistics import (
+    bootstrap_ci,
+    claim_row,
+    is_testable,
+    mean_ci,
+    result_phrase,
+    seeds_needed,
+    summarise,
+)
 
 
 def test_mean_ci_matches_the_t_interval_by_hand():
@@ -90,3 +98,28 @@ def test_bootstrap_refuses_bad_input(rng):
         bootstrap_ci([1.0, 2.0], rng=0)
     est, low, high = bootstrap_ci([4.0], rng=rng)
     assert est == 4.0 and np.isnan(low) and np.isnan(high)
+
+
+def test_seeds_needed_is_the_fewest_seeds_an_exact_test_can_reach_alpha_with():
+    assert seeds_needed(0.05, 0.5) == 5  # one-sided sign flip: 1/32 < 0.05 <= 1/16
+    assert seeds_needed(0.05, 0.5, 2.0) == 6  # two-sided: 2/64 < 0.05 <= 2/32
+    assert seeds_needed(0.001, 0.5) == 10  # 1/1024
+    assert seeds_needed(0.05, 1 / 8) == 2  # binomial against 1 in 8: 1/64 < 0.05 <= 1/8
+    with pytest.raises(ValueError, match=r"floor_per_seed=1\.5"):
+        seeds_needed(0.05, 1.5)
+
+
+def test_a_claim_with_too_few_seeds_says_so_instead_of_failing():
+    row = dict(statistic=1.0, effect_size=0.5, effect_measure="m", alpha=0.05)
+    tested = claim_row("c", "t", p_value=0.5, n=5, min_n=5, **row)
+    assert tested["result"] == "fail" and is_testable(tested["result"])
+    short = claim_row("c", "t", p_value=0.5, n=4, min_n=5, **row)
+    assert short["result"] == "needs >= 5 seeds" and not is_testable(short["result"])
+    # even a small p-value cannot make a row with too few seeds a pass
+    assert claim_row("c", "t", p_value=0.01, n=1, min_n=2, **row)["result"] == "needs >= 2 seeds"
+    assert claim_row("c", "t", p_value=0.01, n=1, **row)["result"] == "pass"
+    assert [result_phrase(r) for r in ("pass", "fail", short["result"])] == [
+        "passed",
+        "failed",
+        "needs >= 5 seeds",
+    ]

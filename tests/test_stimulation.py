@@ -278,7 +278,20 @@ def test_sign_flip_test_is_exact():
     row = sign_flip_claim(
         "c", "t", [np.nan] * 3, effect_size=np.nan, effect_measure="m", alpha=0.05
     )
-    assert row["result"] == "fail" and row["n"] == 0
+    assert row["result"] == "needs >= 5 seeds" and row["n"] == 0
+    # four seeds cannot reach 0.05 (floor 1/16), even when every seed agrees
+    row = sign_flip_claim("c", "t", [0.1] * 4, effect_size=0.1, effect_measure="m", alpha=0.05)
+    assert row["result"] == "needs >= 5 seeds" and row["p_value"] == pytest.approx(1 / 16)
+    two = sign_flip_claim(
+        "c",
+        "t",
+        [0.1] * 5,
+        effect_size=0.1,
+        effect_measure="m",
+        alpha=0.05,
+        alternative="two-sided",
+    )
+    assert two["result"] == "needs >= 6 seeds"
 
 
 @pytest.mark.parametrize("n", [3, 5, 8, 12])
@@ -410,7 +423,8 @@ def test_probe_stimulation_section_reports_claims(trained, tmp_path):
     claims = findings[f"claims_{ps.NAME}"]
     assert len(claims) == 6
     for row in claims:
-        assert row["result"] in ("pass", "fail") and row["n"] == 3
+        # 3 seeds: the exact sign-flip test cannot reach 0.05 (floor 1/8), the row says so
+        assert row["result"] == "needs >= 5 seeds" and row["n"] == 3
         assert 0.0 <= row["p_value"] <= 1.0
     text = (tmp_path / f"{ps.NAME}.md").read_text()
     assert "canonical sets evoke" in text
@@ -473,5 +487,5 @@ def test_probe_switch_section_reports_claims(trained, tmp_path):
     assert len(claims) == 4
     loop = claims["F6 acts as a switch (closed loop in the arena)"]
     assert loop["effect_size"] == 1.0 and loop["p_value"] == pytest.approx(1 / 8)
-    assert loop["result"] == "fail"  # 3 seeds cannot reach p < 0.05 with an exact test
+    assert loop["result"] == "needs >= 5 seeds"  # 3 seeds cannot reach p < 0.05 exactly
     assert (tmp_path / "figures" / "probe_switch_closed_loop.png").exists()
