@@ -198,7 +198,7 @@ class MirrorNetwork:
         ``som_samples``, taken in stream order and cycling when the data is shorter.
         """
         codes = data if isinstance(data, TrainingCodes) else self.encode_demonstrations(data)
-        Z, _, lr_scale = self._training_arrays(codes)
+        Z, language, lr_scale = self._training_arrays(codes)
         t = self.config.training
         self.hm.fit(
             Z,
@@ -207,8 +207,7 @@ class MirrorNetwork:
             **t.loop_options,
             progress=progress,
         )
-        del Z
-        return self.fit_som(codes, progress=progress)
+        return self._fit_som(Z, language, progress)
 
     def fit_som(
         self,
@@ -234,6 +233,10 @@ class MirrorNetwork:
                 "start from a trained network's HM area (MirrorNetwork.from_hm)"
             )
         Z, language, _ = self._training_arrays(data)
+        return self._fit_som(Z, language, progress)
+
+    def _fit_som(self, Z: np.ndarray, language: np.ndarray, progress: bool) -> MirrorNetwork:
+        """The SOM stage on arrays already built by :meth:`_training_arrays`."""
         n = len(Z)
 
         def som_inputs(steps: np.ndarray) -> np.ndarray:

@@ -98,6 +98,9 @@ N_HEADING = 7
 SLICE_WIDTH = math.radians(15.0)
 VIEW_CODES: tuple[str, ...] = ("blob", "onehot")
 START_HEADINGS: tuple[str, ...] = ("zero", "uniform")
+#: The authors' placement box of their docking experiment, from the target: x in [0, 16),
+#: y in [-12, 12) (the starts of :func:`sample_docking_starts`).
+DOCKING_START_BOX: dict[str, tuple[float, float]] = {"x": (0.0, 16.0), "y": (-12.0, 12.0)}
 
 
 def _check_positive(cls: str, name: str, v: object) -> None:
@@ -372,8 +375,8 @@ def sample_docking_starts(
     need = int(n)
     while need > 0:
         m = 2 * need + 16
-        x = g.target_x + rng.uniform(0.0, 16.0, m)
-        y = rng.uniform(-12.0, 12.0, m)
+        x = g.target_x + rng.uniform(*DOCKING_START_BOX["x"], m)
+        y = rng.uniform(*DOCKING_START_BOX["y"], m)
         phi = np.zeros(m) if heading == "zero" else _wrap(rng.uniform(-np.pi, np.pi, m))
         a, b = view_position_batch(x, y, phi, g)
         ok = _free(x, y, g) & in_view_batch(a, b, g) & ~docked_batch(x - g.target_x, y, dc)

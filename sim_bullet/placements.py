@@ -34,6 +34,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from .docking import DOCKING_START_BOX
 from .geometry import DEFAULT_GEOMETRY, ArenaGeometry, is_free, vision_frame
 from .vocabulary import BEHAVIOURS, SITUATION_COLUMNS, State, check_behaviour
 
@@ -48,7 +49,7 @@ PLACEMENTS: tuple[str, ...] = (
 #: The readings :func:`place` draws (``teacher_visits`` needs a demonstration stream).
 PLACED: tuple[str, ...] = PLACEMENTS[1:]
 #: The authors' placement box of their docking experiment: x in [0, 16), y in [-12, 12).
-AUTHORS_BOX: dict[str, tuple[float, float]] = {"x": (0.0, 16.0), "y": (-12.0, 12.0)}
+AUTHORS_BOX = DOCKING_START_BOX
 COLUMNS: tuple[str, ...] = (*SITUATION_COLUMNS, "teacher_action")
 #: Draws per requested state before :func:`place` gives up (a box outside the free space).
 MAX_DRAWS_PER_STATE = 1000

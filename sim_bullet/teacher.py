@@ -30,6 +30,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .docking import (
+    DOCKING_START_BOX,
     DockingConfig,
     DockingPolicy,
     ScriptedDocking,
@@ -115,8 +116,8 @@ class TeacherConfig:
     lift_steps: int = 40
     lift_first_min: int = 20
     lift_first_max: int = 29
-    pick_zone_x: float = 16.0
-    pick_zone_half_y: float = 12.0
+    pick_zone_x: float = DOCKING_START_BOX["x"][1]
+    pick_zone_half_y: float = DOCKING_START_BOX["y"][1]
     go_end: str = "auto"
 
     def __post_init__(self) -> None:
