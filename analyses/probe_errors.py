@@ -4,46 +4,50 @@ Table 1 (the reproduction's 1000 random states per behaviour) is broken down int
 confusion over behaviour x motor unit: per behaviour, the teacher's action against the
 student's, as counts, per 1000 steps and as rates (each teacher row sums to 1). Recognition
 errors are tabulated as the true behaviour against the recognised word over every held-out
-step. Intervals per seed are percentile bootstraps (Efron & Tibshirani 1993): over the
-Table 1 steps (independent random states) and over the episodes of the recognition steps
-(steps of one episode are not independent); pooled intervals are bootstraps over seeds.
-The same tables are given under each class lesion of the lesion experiment. The paper's
-braces column (the most failing motor unit, '-' wrongly inactive, '+' wrongly active) is
-shown per seed and pooled beside the paper's, with how often the seeds agree.
+step. Per seed, a Table 1 error count over independent random states is one binomial count
+and gets its Wilson interval; recognition errors, whose steps within an episode are not
+independent, a percentile bootstrap over episodes (Efron & Tibshirani 1993). Over seeds,
+every figure has the report's interval: Student-t over seeds for errors per 1000 steps (the
+same numbers as the Table 1 section), the same on the logit scale, inside [0, 1], for rates
+and shares. The same tables are given under each class lesion of the lesion experiment. The
+paper's braces column (the most failing motor unit, '-' wrongly inactive, '+' wrongly
+active) is shown per seed and pooled beside the paper's, with how often the seeds agree; the
+claims table tests, over seeds, whether the paper's cell fails more than the other seven
+cells of its behaviour.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
+from mirror_analysis.claims import interval
 from mirror_analysis.encoding import ACTIONS, WORDS
 from mirror_analysis.experiments import (
     PAPER_TABLE1,
     SIGNS,
-    pool_over_seeds,
     recognition_error_tables,
     table1_counts,
     table1_error_tables,
     worst_unit_agreement,
 )
 from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
-from mirror_analysis.statistics import claim_row, seeds_needed
 
-from .common import Subject, derived_seed
+from . import registry
+from .common import Subject
 from .entry import entry_points
 from .probe_lesions import class_lesion_steps
 from .probing import cached_together, probe_config
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "probe_errors"
 TITLE = "Error tables: Table 1 and recognition, per seed and under lesions"
 INTACT = "intact"
-#: Level of the claim tests (one-sided, across seeds).
-ALPHA = 0.05
+RATE = (0.0, 1.0)
 #: The cells of Table 1's braces column: 4 motor units x '-'/'+'.
 N_CELLS = len(ACTIONS) * len(SIGNS)
 FRAMES = ("table1", "actions", "recognition", "recognition_confusion")
@@ -73,24 +77,55 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
     return out
 
 
+# -- one seed: a binomial count ------------------------------------------------------------
+def wilson_interval(
+    errors: Sequence[float] | np.ndarray,
+    steps: Sequence[float] | np.ndarray,
+    confidence: float = 0.95,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of the proportions ``errors / steps`` (Wilson 1927).
+
+    ``(p + z^2 / 2n -+ z sqrt(p (1 - p) / n + z^2 / 4n^2)) / (1 + z^2 / n)``: inside [0, 1]
+    for every count, a non-degenerate interval at 0 and n errors, and the interval of
+    ``scipy.stats.binomtest(...).proportion_ci(method='wilson')``. Vectorised.
+    """
+    if not 0 < confidence < 1:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence!r}")
+    k = np.asarray(errors, dtype=np.float64)
+    n = np.asarray(steps, dtype=np.float64)
+    if np.any(n < 1) or np.any(k < 0) or np.any(k > n):
+        raise ValueError("need 0 <= errors <= steps and steps >= 1 for a binomial interval")
+    z = float(stats.norm.ppf(0.5 + confidence / 2))
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    low = np.where(k == 0, 0.0, np.clip(centre - half, 0.0, 1.0))  # exact at the bounds
+    high = np.where(k == n, 1.0, np.clip(centre + half, 0.0, 1.0))
+    return low, high
+
+
+def with_wilson(errors: pd.DataFrame) -> pd.DataFrame:
+    """The per-seed Table 1 rows with ``errors_low, errors_high`` the Wilson interval of each
+    seed's error count over its steps (independent random states), per 1000 steps."""
+    low, high = wilson_interval(errors["errors"], errors["steps"])
+    return errors.assign(errors_low=1000.0 * low, errors_high=1000.0 * high)
+
+
 # -- across seeds -------------------------------------------------------------------------
-def pooled_rng(seeds: pd.Series) -> np.random.Generator:
-    """The generator of the pooled (over seeds) intervals: fixed by the set of seeds."""
-    return np.random.default_rng(derived_seed(int(seeds.nunique()), "probe-errors-pooled"))
+def table1_beside_paper(errors: pd.DataFrame, confusion: pd.DataFrame) -> pd.DataFrame:
+    """The intact Table 1 over seeds beside the paper's, with the braces column.
 
-
-def table1_beside_paper(
-    errors: pd.DataFrame, confusion: pd.DataFrame, n_boot: int, rng: np.random.Generator
-) -> pd.DataFrame:
-    """The intact Table 1 pooled over seeds beside the paper's, with the braces column.
-
-    ``pooled_worst`` is the most failing unit of the steps of all seeds together (the
-    confusion counts summed over seeds).
+    Errors per 1000 steps: the mean over seeds with the Student-t interval of the Table 1
+    section (:func:`analyses.table1.summarise_over_seeds`). ``pooled_worst`` is the most
+    failing unit of the steps of all seeds together (the confusion counts summed over
+    seeds).
     """
     intact = errors[errors["lesion"] == INTACT]
-    pooled = pool_over_seeds(intact, "errors_per_1000", ["behaviour"], n_boot, rng)
+    pooled = summarise_over_seeds(intact, "errors_per_1000", ["behaviour"])
     agree = worst_unit_agreement(intact)
-    out = pooled.merge(agree, on="behaviour")
+    out = pooled.drop(columns=["sd", "n"]).merge(agree, on="behaviour")
+    out = out.set_index("behaviour").reindex([w for w in WORDS if w in set(out["behaviour"])])
+    out = out.reset_index()
     conf = confusion[confusion["lesion"] == INTACT]
     steps = conf.loc[conf.index.repeat(conf["count"])]
     counts = table1_counts(steps[["behaviour", "teacher_action", "student_action"]])
@@ -104,34 +139,59 @@ def table1_beside_paper(
     return out.rename(columns={"mean": "errors_per_1000"})
 
 
-def braces_claims(agreement: pd.DataFrame) -> list[dict[str, Any]]:
-    """Per behaviour: do the seeds fail most on the paper's unit more often than chance?"""
-    out = []
-    p0 = 1.0 / N_CELLS
-    for row in agreement.itertuples():
-        if row.behaviour not in PAPER_TABLE1:
-            continue
-        _, unit, sign, _ = PAPER_TABLE1[row.behaviour]
-        wrong = "wrongly inactive" if sign == "-" else "wrongly active"
-        k, n = int(row.paper_seeds), int(row.n_seeds)
-        res = stats.binomtest(k, n, p0, alternative="greater")
-        h = 2 * np.arcsin(np.sqrt(k / n)) - 2 * np.arcsin(np.sqrt(p0))
-        out.append(
-            claim_row(
-                f"Table 1: the most failing motor unit of '{row.behaviour}' is "
-                f"'{unit}' ({sign}, {wrong})",
-                f"exact one-sided binomial test: {k} of {n} seeds fail most on "
-                f"'{unit}' {sign} against 1 in {N_CELLS} cells by chance",
-                statistic=k,
-                p_value=res.pvalue,
-                effect_size=h,
-                effect_measure="Cohen's h (share of seeds vs 1/8)",
-                n=n,
-                alpha=ALPHA,
-                min_n=seeds_needed(ALPHA, p0),
+def cell_rates(confusion: pd.DataFrame) -> pd.DataFrame:
+    """Table 1's eight (motor unit, sign) error cells per seed and behaviour, per 1000 steps.
+
+    From the behaviour x motor-unit confusion (``seed, behaviour, teacher_action,
+    student_action, count, steps``): a step whose teacher used unit u and the student
+    another is a '-' error of u; one where the student used u and the teacher another a '+'
+    error of u. Returns ``seed, behaviour, unit, sign, count, steps, per_1000``.
+    """
+    need = ["seed", "behaviour", "teacher_action", "student_action", "count", "steps"]
+    missing = [c for c in need if c not in confusion.columns]
+    if missing:
+        raise ValueError(f"confusion lacks columns {missing}; expected {need}")
+    wrong = confusion[confusion["teacher_action"] != confusion["student_action"]]
+    keys = ["seed", "behaviour"]
+    steps = confusion.groupby(keys)["steps"].first()
+    parts = []
+    for sign, column in (("-", "teacher_action"), ("+", "student_action")):
+        grouped = wrong.groupby([*keys, column])["count"].sum()
+        full = pd.MultiIndex.from_product([*steps.index.levels, ACTIONS], names=[*keys, column])
+        grouped = grouped.reindex(full, fill_value=0).rename("count").reset_index()
+        parts.append(grouped.rename(columns={column: "unit"}).assign(sign=sign))
+    out = pd.concat(parts, ignore_index=True)
+    out = out.merge(steps.rename("steps").reset_index(), on=keys)  # drops absent pairs
+    out["per_1000"] = 1000.0 * out["count"] / out["steps"]
+    return out[["seed", "behaviour", "unit", "sign", "count", "steps", "per_1000"]]
+
+
+def most_failing_values(confusion: pd.DataFrame) -> pd.DataFrame:
+    """The per-seed values of the ``table1_most_failing_<word>`` registry entries.
+
+    For each behaviour of :data:`~mirror_analysis.experiments.PAPER_TABLE1` and each seed:
+    the errors per 1000 steps at the paper's most failing cell (e.g. 'go': forward, '-'
+    wrongly inactive) minus the mean of the other seven (motor unit, sign) cells of that
+    behaviour (:func:`cell_rates`, intact network). Positive when the paper's cell fails
+    more than the others; NaN for a seed without steps of the behaviour. Long form
+    ``claim, seed, value``.
+    """
+    frame = confusion[confusion["lesion"] == INTACT] if "lesion" in confusion else confusion
+    cells = cell_rates(frame)
+    seeds = sorted(int(s) for s in frame["seed"].unique())
+    rows = []
+    for word, (_, unit, sign, _) in PAPER_TABLE1.items():
+        part = cells[cells["behaviour"] == word]
+        for seed in seeds:
+            one = part[part["seed"] == seed]
+            paper = (one["unit"] == unit) & (one["sign"] == sign)
+            value = (
+                float(one.loc[paper, "per_1000"].sum() - one.loc[~paper, "per_1000"].mean())
+                if len(one) == N_CELLS
+                else float("nan")
             )
-        )
-    return out
+            rows.append({"claim": f"table1_most_failing_{word}", "seed": seed, "value": value})
+    return pd.DataFrame(rows, columns=["claim", "seed", "value"])
 
 
 def _cell(mean: float, low: float, high: float, digits: int) -> str:
@@ -189,6 +249,22 @@ def lesion_table1(
     return pd.DataFrame(rows)
 
 
+def _in_order(frame: pd.DataFrame, lesions: dict[str, int]) -> pd.DataFrame:
+    """Rows in the lesion order (intact first), then the paper's behaviour order ('all'
+    and anything else last)."""
+    keys = {}
+    if "lesion" in frame:
+        keys["_lesion"] = frame["lesion"].map(lesions).fillna(len(lesions))
+    if "behaviour" in frame:
+        keys["_behaviour"] = (
+            frame["behaviour"].map({w: k for k, w in enumerate(WORDS)}).fillna(len(WORDS))
+        )
+    if not keys:
+        return frame
+    ranked = frame.assign(**keys).sort_values(list(keys), kind="stable")
+    return ranked.drop(columns=list(keys)).reset_index(drop=True)
+
+
 def _lesion_order(frame: pd.DataFrame) -> list[str]:
     names = list(dict.fromkeys(frame["lesion"]))
     return [INTACT, *[n for n in names if n != INTACT]] if INTACT in names else names
@@ -210,8 +286,23 @@ def action_shift(confusion: pd.DataFrame) -> str:
     )
 
 
+def _excess(values: pd.DataFrame, word: str) -> str:
+    x = values.loc[values["claim"] == f"table1_most_failing_{word}", "value"].to_numpy(float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return "undefined"
+    mean, low, high = interval(x)
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return f"{mean:+.0f}"
+    return f"{mean:+.0f} [{low:+.0f}, {high:+.0f}]"
+
+
 def interpretation(
-    beside: pd.DataFrame, lesioned: pd.DataFrame, rec: pd.DataFrame, confusion: pd.DataFrame
+    beside: pd.DataFrame,
+    lesioned: pd.DataFrame,
+    rec: pd.DataFrame,
+    confusion: pd.DataFrame,
+    values: pd.DataFrame,
 ) -> str:
     """Two or three sentences computed from the numbers."""
     texts = []
@@ -220,9 +311,15 @@ def interpretation(
     for row in beside.itertuples():
         parts.append(
             f"'{row.behaviour}' fails most on {row.modal} in {row.modal_seeds} of {n_seeds} "
-            f"seeds (paper: {row.paper}; {row.paper_seeds} of {n_seeds} seeds agree)"
+            f"seeds (paper: {row.paper}; {row.paper_seeds} of {n_seeds} seeds agree; the "
+            f"paper's cell minus the mean of the other seven: "
+            f"{_excess(values, row.behaviour)} errors per 1000 steps)"
         )
-    texts.append("Table 1's braces column: " + "; ".join(parts) + ".")
+    texts.append(
+        "Table 1's braces column: "
+        + "; ".join(parts)
+        + " (mean over seeds [95 % interval]; tested over seeds in the claims table)."
+    )
     wide = lesioned.pivot(index="lesion", columns="behaviour", values="mean")
     if INTACT in wide.index and len(wide) > 1:
         total = wide.mean(axis=1)
@@ -252,23 +349,25 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     t_conf = frames[f"{NAME}_actions"]
     r_errors = frames[f"{NAME}_recognition"]
     r_conf = frames[f"{NAME}_recognition_confusion"]
-    n_boot = int(frames[f"{NAME}_settings"]["n_bootstrap"].max())
-    rng = pooled_rng(t_errors["seed"])
-    beside = table1_beside_paper(t_errors, t_conf, n_boot, rng)
-    lesioned = pool_over_seeds(t_errors, "errors_per_1000", ["lesion", "behaviour"], n_boot, rng)
+    beside = table1_beside_paper(t_errors, t_conf)
     order = {name: k for k, name in enumerate(_lesion_order(t_errors))}
-    lesioned = lesioned.sort_values("lesion", key=lambda s: s.map(order), kind="stable")
-    rec_pooled = pool_over_seeds(r_errors, "error_rate", ["lesion", "behaviour"], n_boot, rng)
-    rec_pooled = rec_pooled.sort_values("lesion", key=lambda s: s.map(order), kind="stable")
-    conf_pooled = pool_over_seeds(
-        t_conf[t_conf["lesion"] == INTACT],
-        "rate",
-        ["behaviour", "teacher_action", "student_action"],
-        n_boot,
-        rng,
+    lesioned = _in_order(
+        summarise_over_seeds(t_errors, "errors_per_1000", ["lesion", "behaviour"]), order
     )
-    intact_seed = t_errors[t_errors["lesion"] == INTACT].drop(columns="lesion")
-    found = braces_claims(beside)
+    rec_pooled = _in_order(
+        summarise_over_seeds(r_errors, "error_rate", ["lesion", "behaviour"], bounds=RATE), order
+    )
+    conf_pooled = _in_order(
+        summarise_over_seeds(
+            t_conf[t_conf["lesion"] == INTACT],
+            "rate",
+            ["behaviour", "teacher_action", "student_action"],
+            bounds=RATE,
+        ),
+        order,
+    )
+    intact_seed = with_wilson(t_errors[t_errors["lesion"] == INTACT].drop(columns="lesion"))
+    values = most_failing_values(t_conf)
     beside_cols = [
         "behaviour",
         "errors_per_1000",
@@ -287,11 +386,14 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     body = "\n\n".join(
         [
             __doc__.split("\n\n", 1)[1].strip(),
-            "Table 1 pooled over seeds beside the paper (errors per 1000 steps, 95 % "
-            "bootstrap interval over seeds; most failing unit per seed):",
+            "Table 1 over seeds beside the paper (errors per 1000 steps, mean and 95 % "
+            "Student-t interval over seeds, as in the Table 1 section; most failing unit per "
+            "seed):",
             report.table("probe_errors_table1", beside[beside_cols], digits=1),
-            "Table 1 per seed (95 % bootstrap interval over steps; `worst_share`: share of "
-            "resamples with the same most failing unit):",
+            "Table 1 per seed (`errors_low`-`errors_high`: the 95 % Wilson interval of the "
+            "seed's error count over its independent random states, per 1000 steps; "
+            "`worst_share`: share of bootstrap resamples of the steps with the same most "
+            "failing unit):",
             report.table("probe_errors_table1_per_seed", intact_seed, digits=2),
             report.figure(
                 "probe_errors_actions",
@@ -306,7 +408,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
                 ),
             ),
             "Table 1 under each class lesion, in the paper's format: errors per 1000 steps "
-            "(mean over seeds, 95 % bootstrap interval over seeds); the most failing unit of "
+            "(mean over seeds, 95 % Student-t interval over seeds); the most failing unit of "
             "all seeds' steps with its count per seed:",
             report.table(
                 "probe_errors_table1_lesions",
@@ -324,20 +426,20 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
                 "Recognition error tables: share of each behaviour's held-out steps "
                 "recognised as each word (mean over seeds), intact and under each lesion",
             ),
-            "Recognition error rate per behaviour (mean over seeds, 95 % bootstrap interval "
-            "over seeds):",
+            "Recognition error rate per behaviour (mean over seeds, 95 % Student-t interval "
+            "over seeds on the logit scale, inside [0, 1]):",
             report.table(
                 "probe_errors_recognition",
                 wide_cells(rec_pooled, ["lesion"], "behaviour", [*WORDS, "all"], 3),
             ),
-            interpretation(beside, lesioned, rec_pooled, t_conf),
+            interpretation(beside, lesioned, rec_pooled, t_conf, values),
         ]
     )
     report.section(NAME, TITLE, body)
     return {
         "probe_errors_table1": beside[beside_cols].to_dict(orient="records"),
         "probe_errors_lesions": lesioned.to_dict(orient="records"),
-        f"claims_{NAME}": found,
+        f"claim_values_{NAME}": registry.section_values(NAME, values),
     }
 
 

@@ -2,15 +2,17 @@
 
 The paper finds the activation patterns of recognition and performance "very similar",
 which "suggests that most neurons display mirror neuron properties" (sec. 3). Three
-population measures test this on the HM area (F5: ``HM.r`` in observation and vision only,
-``HM.r2`` in execution) and the SOM area (F6: ``-distance``): cross-condition decoding of
-the behaviour and of the action (PCA + shrinkage LDA, cross-validated over whole episodes,
-trained on one condition and tested on the held-out episodes of every condition; chance by
-label permutation), representational similarity (RDMs of the (behaviour, action) cells,
-compared by Spearman's rho against a cell-permutation null) and subspace alignment
-(Elsayed et al. 2016: the share of one condition's variance captured by another's top-k
-principal subspace, against random subspaces drawn from the data covariance, with the
-split-half alignment of the condition itself as the ceiling).
+population measures of a physiology experiment ask this of the HM area (F5: ``HM.r`` in
+observation and vision only, ``HM.r2`` in execution) and the SOM area (F6: ``-distance``):
+cross-condition decoding of the behaviour and of the action (PCA + shrinkage LDA,
+cross-validated over whole episodes, trained on one condition and tested on the held-out
+episodes of every condition; chance by label permutation), representational similarity
+(Kriegeskorte et al. 2008: RDMs of the (behaviour, action) cells compared by Spearman's rho
+against a cell-permutation null, and, because both conditions present the same visual
+states, by the partial Spearman correlation with the RDM of the vision code partialled
+out) and subspace alignment (Elsayed et al. 2016: the share of one condition's variance
+captured by another's top-k principal subspace, against random subspaces drawn from the
+data covariance, with the split-half alignment of the condition itself as the ceiling).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
+from mirror_analysis.claims import interval
 from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot_rdms
 from mirror_analysis.population import (
     condition_rdms,
@@ -27,13 +30,13 @@ from mirror_analysis.population import (
     rdm_similarity,
     subspace_alignment,
 )
-from mirror_analysis.selectivity import seed_claim
-from mirror_analysis.statistics import result_phrase, summarise
 
+from . import registry
 from .common import Subject
 from .entry import entry_points
 from .probing import cached, probe_config, recording
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "probe_population"
 TITLE = "Population analyses: decoding, representational similarity, subspaces"
@@ -44,12 +47,18 @@ N_COMPONENTS_DECODING = 50
 N_COMPONENTS_ALIGNMENT = 10
 MIN_CELL_STEPS = 5
 FRAMES = ("decoding", "rdms", "rsa", "alignment")
+RATE = (0.0, 1.0)
+#: Correlations live in [-1, 1]: their intervals over seeds stay inside.
+CORRELATION = (-1.0, 1.0)
+#: The compared pair of the claims: performance (execution) against recognition.
+CLAIM_PAIR = ("execution", "observation")
 
 
 def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
     """The population tables of one subject (each cached, each with a ``seed`` column)."""
     n_perm = probe_config(subject).n_permutations
     rec = recording(subject)
+    codes = subject.network.config.codes
 
     def streams(name: str) -> list[np.random.Generator]:
         # one independent child stream per area, the same whichever tables are cached
@@ -73,7 +82,7 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
 
     def rdms() -> pd.DataFrame:
         return pd.concat(
-            [condition_rdms(rec, area, min_steps=MIN_CELL_STEPS) for area in AREAS],
+            [condition_rdms(rec, area, min_steps=MIN_CELL_STEPS, codes=codes) for area in AREAS],
             ignore_index=True,
         )
 
@@ -120,7 +129,7 @@ def decoding_summary(decoding: pd.DataFrame) -> pd.DataFrame:
     within = decoding[decoding["kind"] == "within"].set_index(on)["accuracy"]
     d = decoding.join(within.rename("within_accuracy"), on=on)
     d = d.assign(transfer_ratio=d["accuracy"] / d["within_accuracy"])
-    acc = summarise(d, "accuracy", keys)
+    acc = summarise_over_seeds(d, "accuracy", keys, bounds=RATE)
     out = acc[[*keys, "mean", "ci_low", "ci_high"]].rename(columns={"mean": "accuracy"})
     extra = (
         d.groupby(keys, sort=True)
@@ -135,26 +144,62 @@ def decoding_summary(decoding: pd.DataFrame) -> pd.DataFrame:
     return out.merge(extra, on=keys)
 
 
-def claims(rsa: pd.DataFrame) -> dict[str, dict[str, object]]:
-    """The claim rows per area: recognition and performance patterns are similar (RSA)."""
-    rows = {}
-    for area in AREAS:
-        part = rsa[
-            (rsa["area"] == area)
-            & (rsa["condition_a"] == "execution")
-            & (rsa["condition_b"] == "observation")
-        ]
-        if part.empty:
-            continue
-        per_seed = part.rename(columns={"spearman": "observed"})
-        rows[area] = seed_claim(
-            per_seed,
-            f"The activation patterns on the {area} area are very similar between "
-            "recognition and performance (sec. 3)",
-            f"Spearman's rho between the {area} RDMs of execution and observation minus "
-            "its cell-permutation null mean",
+def claim_values(rsa: pd.DataFrame) -> pd.DataFrame:
+    """The per-seed values of this section's registry entries (long form ``claim, seed,
+    value``): execution against observation, ``rsa_hm`` / ``rsa_som`` the partial Spearman
+    correlation with the vision code partialled out, ``rsa_hm_raw`` the raw rho minus its
+    cell-permutation null mean. A seed without the pair has NaN values."""
+    pair = rsa[(rsa["condition_a"] == CLAIM_PAIR[0]) & (rsa["condition_b"] == CLAIM_PAIR[1])]
+    pair = pair.assign(raw_excess=pair["spearman"] - pair["null_mean"])
+    seeds = sorted(int(s) for s in rsa["seed"].unique())
+    rows = []
+    for key, area, column in (
+        ("rsa_hm", "HM", "partial_spearman"),
+        ("rsa_som", "SOM", "partial_spearman"),
+        ("rsa_hm_raw", "HM", "raw_excess"),
+    ):
+        per_seed = pair[pair["area"] == area].set_index("seed")[column]
+        rows.extend(
+            {"claim": key, "seed": seed, "value": float(per_seed.get(seed, np.nan))}
+            for seed in seeds
         )
-    return rows
+    return pd.DataFrame(rows, columns=["claim", "seed", "value"])
+
+
+def rsa_summary(rsa: pd.DataFrame) -> pd.DataFrame:
+    """Per (area, condition pair) over seeds: the raw rho, the partial rho with the vision
+    code partialled out and each condition's rho with its vision RDM (mean and interval,
+    bounded to [-1, 1]), the null's 95th percentile, the largest per-seed p and the cells."""
+    keys = ["area", "condition_a", "condition_b"]
+    out = None
+    for value in ("spearman", "partial_spearman", "vision_a", "vision_b"):
+        s = summarise_over_seeds(rsa, value, keys, bounds=CORRELATION)
+        names = {"mean": value, "ci_low": f"{value}_low", "ci_high": f"{value}_high"}
+        part = s.rename(columns=names)[[*keys, *names.values()]]
+        out = part if out is None else out.merge(part, on=keys, how="outer")
+    extra = (
+        rsa.groupby(keys)
+        .agg(
+            null_mean=("null_mean", "mean"),
+            null_q95=("null_q95", "mean"),
+            max_p=("p_value", "max"),
+            n_cells=("n_cells", "mean"),
+            n_seeds=("seed", "nunique"),
+        )
+        .reset_index()
+    )
+    return out.merge(extra, on=keys)
+
+
+def _effect(values: pd.Series, bounds: tuple[float, float] | None = None) -> str:
+    x = values.to_numpy(np.float64)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return "undefined"
+    mean, low, high = interval(x, bounds)
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return f"{mean:.2f} (one seed, no interval)"
+    return f"{mean:.2f} [95 % interval {low:.2f}, {high:.2f}]"
 
 
 def _accuracy(dec: pd.DataFrame, target: str, train: str, test: str, area: str = "HM") -> float:
@@ -167,12 +212,7 @@ def _accuracy(dec: pd.DataFrame, target: str, train: str, test: str, area: str =
     return float(row["accuracy"].iloc[0]) if len(row) else float("nan")
 
 
-def interpretation(
-    dec: pd.DataFrame,
-    rsa: pd.DataFrame,
-    alignment: pd.DataFrame,
-    claim_rows: dict[str, dict[str, object]],
-) -> str:
+def interpretation(dec: pd.DataFrame, rsa: pd.DataFrame, alignment: pd.DataFrame) -> str:
     lines = []
     for target in ("behaviour", "action"):
         within = _accuracy(dec, target, "execution", "execution")
@@ -186,16 +226,27 @@ def interpretation(
             f"execution {o2e:.0%}) but to vision alone only at {e2v:.0%}"
             + (", so the shared code needs the teacher's motor input." if e2o - e2v > 0.2 else ".")
         )
-    r = rsa[(rsa["condition_a"] == "execution") & (rsa["condition_b"] == "observation")]
-    rho = r.groupby("area")["spearman"].mean()
-    parts = [
-        f"{rho[a]:.2f} on the {a} area (claim {result_phrase(claim_rows[a]['result'])}, p = "
-        f"{claim_rows[a]['p_value']:.2g})"
-        for a in rho.index
-        if a in claim_rows
-    ]
-    lines.append("The RDMs of execution and observation correlate with rho = " + "; ".join(parts))
-    lines[-1] += "."
+    r = rsa[(rsa["condition_a"] == CLAIM_PAIR[0]) & (rsa["condition_b"] == CLAIM_PAIR[1])]
+    parts = []
+    for area in AREAS:
+        part = r[r["area"] == area]
+        if part.empty:
+            continue
+        parts.append(
+            f"on the {area} area rho = {_effect(part['spearman'], CORRELATION)} (null mean "
+            f"{part['null_mean'].mean():.2f}); with the vision code partialled out "
+            f"{_effect(part['partial_spearman'], CORRELATION)}; each RDM against the vision "
+            f"RDM: execution {part['vision_a'].mean():.2f}, observation "
+            f"{part['vision_b'].mean():.2f}"
+        )
+    if parts:
+        lines.append(
+            "Both conditions present the same visual states, so their RDMs share the vision "
+            "code's geometry. Execution against observation, mean over seeds: "
+            + "; ".join(parts)
+            + ". The partial correlations (rsa_hm, rsa_som) and the raw rho minus its null "
+            "(rsa_hm_raw) are tested in the claims table."
+        )
     al = (
         alignment[(alignment["area"] == "HM")]
         .groupby(["condition", "subspace"])[["alignment", "null_q95", "within"]]
@@ -227,16 +278,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     rdms, rsa = frames[f"{NAME}_rdms"], frames[f"{NAME}_rsa"]
     alignment = frames[f"{NAME}_alignment"]
     dec = decoding_summary(decoding)
-    rsa_table = summarise(rsa, "spearman", ["area", "condition_a", "condition_b"]).merge(
-        rsa.groupby(["area", "condition_a", "condition_b"])
-        .agg(
-            null_q95=("null_q95", "mean"),
-            max_p=("p_value", "max"),
-            n_cells=("n_cells", "mean"),
-        )
-        .reset_index(),
-        on=["area", "condition_a", "condition_b"],
-    )
+    rsa_table = rsa_summary(rsa)
     align_table = (
         alignment.groupby(["area", "condition", "subspace"], sort=False)
         .agg(
@@ -249,7 +291,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         )
         .reset_index()
     )
-    claim_rows = claims(rsa)
+    values = claim_values(rsa)
     body = "\n\n".join(
         [
             (__doc__ or "").split("\n\n", 1)[1].strip(),
@@ -268,7 +310,9 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "probe_population_rdms_hm",
                 plot_rdms(rdms, area="HM"),
-                "HM area: RDMs (1 - Pearson r) of the (behaviour, action) cells, mean over seeds",
+                "HM area: RDMs (1 - Pearson r) of the (behaviour, action) cells, mean over "
+                "seeds; last panel: the RDM of the vision code of the execution cells, which "
+                "the partial RSA controls for",
             ),
             report.table("probe_population_rsa", rsa_table),
             report.figure(
@@ -278,12 +322,12 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
                 "subspaces from the data covariance (grey: 5-95 %) and the split-half ceiling",
             ),
             report.table("probe_population_alignment", align_table),
-            interpretation(dec, rsa, alignment, claim_rows),
+            interpretation(dec, rsa, alignment),
         ]
     )
     report.section(NAME, TITLE, body)
     return {
-        f"claims_{NAME}": list(claim_rows.values()),
+        f"claim_values_{NAME}": registry.section_values(NAME, values),
         "probe_population_decoding": dec.to_dict(orient="records"),
         "probe_population_rsa": rsa_table.to_dict(orient="records"),
         "probe_population_alignment": align_table.to_dict(orient="records"),

@@ -1,19 +1,22 @@
 """Selectivity maps of F5 (the HM area) and F6 (the SOM area), and the SOM's bindings.
 
-Every HM unit (32 x 32) in observation (recognition input, with the teacher's motor
-command), vision only (motor silenced) and execution (performance step 2, ``r2``), and every
-SOM unit (24 x 24; graded activation ``-distance``) in observation and execution, is
-characterised by its preferred behaviour (word) and preferred motor unit (action: the
-teacher's in observation, the produced one in execution), a preference index on
-baseline-subtracted means (baseline: every input silent) and the eta-squared of a one-way
-ANOVA by label (behaviour over trials, action over steps; Benjamini-Hochberg q over units).
-The SOM is also labelled the usual way, by winner hits. Map quality (quantisation and
-topographic error) is measured on the SOM inputs the trials produce, and the role of the
-instruction by removing it from the performance input. Two of the paper's statements are
-tested: SOM units establish behaviour-specific bindings (the purity of their wins against
-an episode-label shuffle), and neighbouring SOM units are connected to the same motor unit
-(Fig. 4b), as neighbour agreement of the preferred action against a shuffle of the labels
-among units preferring the same behaviour.
+Mapped onto a single-unit recording experiment: every HM unit (32 x 32) in observation
+(recognition input, with the teacher's motor command), vision only (motor silenced) and
+execution (performance step 2, ``r2``), and every SOM unit (24 x 24; graded activation
+``-distance``) in observation and execution, is characterised like a recorded neuron's
+tuning: its preferred behaviour (word) and preferred motor unit (action: the teacher's in
+observation, the produced one in execution), a preference index on baseline-subtracted
+means (baseline: every input silent) and the eta-squared of a one-way ANOVA by label on
+trial means (behaviour over episodes, action over episode x action means, never over the
+autocorrelated steps; Benjamini-Hochberg q over units). The SOM is also labelled the usual
+way, by winner hits. Map quality (quantisation and topographic error) is measured on the
+SOM inputs the trials produce, and the role of the instruction by removing it from the
+performance input. Two of the paper's statements give per-seed quantities for the claims
+table: SOM units establish behaviour-specific bindings (the purity of their wins minus its
+episode-label-shuffle null mean, in execution and without language in observation), and
+neighbouring SOM units are connected to the same motor unit (Fig. 4b: neighbour agreement
+of the preferred action minus its null mean, labels shuffled among units preferring the
+same behaviour).
 """
 
 from __future__ import annotations
@@ -23,22 +26,23 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
+from mirror_analysis.claims import interval
 from mirror_analysis.plots.maps import plot_eta_map, plot_preference_map
 from mirror_analysis.selectivity import (
     action_topography,
     behaviour_purity_test,
-    seed_claim,
     som_preferences,
     som_quality,
     unit_selectivity,
     winner_stability,
 )
-from mirror_analysis.statistics import summarise
 
+from . import registry
 from .common import Subject
 from .entry import entry_points
 from .probing import cached, probe_config, recording
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "probe_selectivity"
 TITLE = "Selectivity maps of F5 (HM) and F6 (SOM)"
@@ -48,6 +52,7 @@ ALPHA = 0.05
 LARGE_ETA = 0.14
 SOM_CONDITIONS = ("execution", "observation")
 FRAMES = ("units", "som", "quality", "stability", "purity", "topography")
+RATE = (0.0, 1.0)
 
 
 def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
@@ -99,7 +104,8 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
 # -- the section ----------------------------------------------------------------------------
 def selectivity_summary(units: pd.DataFrame) -> pd.DataFrame:
     """Per (area, condition, label): mean eta-squared, preference index and the fraction of
-    selective units, each as mean and t interval over seeds."""
+    selective units, each as mean and interval over seeds (all three live in [0, 1]: the
+    interval is bounded, :func:`analyses.table1.summarise_over_seeds`)."""
     per_seed = (
         units.assign(selective=(units["q_value"] < ALPHA) & (units["eta_squared"] >= LARGE_ETA))
         .groupby(["seed", "area", "condition", "label"], sort=False)
@@ -113,7 +119,7 @@ def selectivity_summary(units: pd.DataFrame) -> pd.DataFrame:
     keys = ["area", "condition", "label"]
     parts = []
     for value in ("selective", "eta_squared", "preference_index"):
-        s = summarise(per_seed, value, keys)
+        s = summarise_over_seeds(per_seed, value, keys, bounds=RATE)
         names = {"mean": value, "ci_low": f"{value}_low", "ci_high": f"{value}_high"}
         parts.append(s.rename(columns=names)[[*keys, *names.values()]])
     out = parts[0]
@@ -175,41 +181,39 @@ def test_summary(purity: pd.DataFrame, topography: pd.DataFrame) -> pd.DataFrame
     )
 
 
-def claims(purity: pd.DataFrame, topography: pd.DataFrame) -> list[dict[str, object]]:
-    """The claims-contract rows of this section (across seeds).
+def claim_values(purity: pd.DataFrame, topography: pd.DataFrame) -> pd.DataFrame:
+    """The per-seed values of this section's registry entries (long form ``claim, seed,
+    value``): the behaviour purity of the SOM units' wins minus its episode-label-shuffle
+    null mean in execution (``som_bindings``; the word is part of the SOM input there) and in
+    observation (``som_bindings_observation``; no language input), and the neighbour
+    agreement of the SOM units' preferred produced action minus its within-behaviour
+    shuffle null mean (``som_topography``, execution, all labelled units). NaN for a seed
+    whose statistic is undefined."""
+    top = topography[topography["units"] == "all"]
+    sources = {
+        "som_bindings": purity[purity["condition"] == "execution"],
+        "som_bindings_observation": purity[purity["condition"] == "observation"],
+        "som_topography": top[top["condition"] == "execution"],
+    }
+    seeds = sorted(int(s) for s in pd.concat([purity["seed"], topography["seed"]]).unique())
+    rows = []
+    for key, part in sources.items():
+        excess = (part["observed"] - part["null_mean"]).groupby(part["seed"]).mean()
+        rows.extend(
+            {"claim": key, "seed": seed, "value": float(excess.get(seed, np.nan))} for seed in seeds
+        )
+    return pd.DataFrame(rows, columns=["claim", "seed", "value"])
 
-    The binding claim is tested twice: in execution, where the word is part of the SOM
-    input (so purity is partly built in), and in observation, where the SOM receives no
-    language at all (the stronger evidence).
-    """
-    pur = purity[purity["condition"] == "execution"]
-    pur_obs = purity[purity["condition"] == "observation"]
-    top = topography[(topography["condition"] == "execution") & (topography["units"] == "all")]
-    binding = (
-        "Different SOM units establish different bindings and thereby mediate "
-        "behaviour-modulated state-action pairings (sec. 3)"
-    )
-    return [
-        seed_claim(
-            pur,
-            binding,
-            "the mean behaviour purity of the SOM units' execution wins minus its "
-            "episode-label-shuffle null mean",
-        ),
-        seed_claim(
-            pur_obs,
-            binding + " [without language: observation]",
-            "the mean behaviour purity of the SOM units' observation wins (no language "
-            "input) minus its episode-label-shuffle null mean",
-        ),
-        seed_claim(
-            top,
-            "As one progresses along the SOM area the units' RFs change from the 'left' to "
-            "the 'forward' motor unit (Fig. 4b): neighbouring SOM units share their motor unit",
-            "the neighbour agreement of the SOM units' preferred (produced) action minus its "
-            "null mean (labels shuffled among units of the same preferred behaviour)",
-        ),
-    ]
+
+def _effect(values: pd.DataFrame, key: str) -> str:
+    x = values.loc[values["claim"] == key, "value"].to_numpy(np.float64)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return "undefined"
+    mean, low, high = interval(x)
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return f"{mean:+.2f} (one seed, no interval)"
+    return f"{mean:+.2f} [95 % interval {low:+.2f}, {high:+.2f}]"
 
 
 def _fraction(summary: pd.DataFrame, area: str, condition: str, label: str, col: str) -> float:
@@ -227,7 +231,7 @@ def interpretation(
     purity: pd.DataFrame,
     topography: pd.DataFrame,
     stability: pd.DataFrame,
-    claim_rows: list[dict[str, object]],
+    values: pd.DataFrame,
 ) -> str:
     hm = {
         c: _fraction(summary, "HM", c, "behaviour", "selective")
@@ -263,17 +267,16 @@ def interpretation(
         .groupby("condition")[["observed", "null_mean"]]
         .mean()
     )
-    verdict = {"pass": "passes", "fail": "fails"}
-    p_claim, o_claim, t_claim = (verdict.get(row["result"], row["result"]) for row in claim_rows)
     lines.append(
         f"SOM units' wins are {pur.loc['execution', 'observed']:.2f} pure in behaviour in "
-        f"execution (null {pur.loc['execution', 'null_mean']:.2f}) and "
-        f"{pur.loc['observation', 'observed']:.2f} in observation without any language "
-        f"(null {pur.loc['observation', 'null_mean']:.2f}); the binding claim {p_claim} "
-        f"in execution and {o_claim} without language. Neighbouring SOM units share their "
-        f"produced action in {top.loc['execution', 'observed']:.0%} of neighbour pairs "
-        f"against {top.loc['execution', 'null_mean']:.0%} under the within-behaviour shuffle, "
-        f"so the Fig. 4b topography claim {t_claim}."
+        f"execution (episode-shuffle null {pur.loc['execution', 'null_mean']:.2f}; excess "
+        f"{_effect(values, 'som_bindings')}) and {pur.loc['observation', 'observed']:.2f} in "
+        f"observation without any language (null {pur.loc['observation', 'null_mean']:.2f}; "
+        f"excess {_effect(values, 'som_bindings_observation')}). Neighbouring SOM units share "
+        f"their produced action in {top.loc['execution', 'observed']:.0%} of neighbour pairs "
+        f"against {top.loc['execution', 'null_mean']:.0%} under the within-behaviour shuffle "
+        f"(excess {_effect(values, 'som_topography')}). The three excesses are tested over "
+        "seeds in the claims table."
     )
     st = stability[stability["measure"].isin(["same_winner", "same_action"])]
     st = st.groupby(["behaviour", "measure"])["value"].mean().unstack()
@@ -311,15 +314,11 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     som_used = som[som["n_wins"] > 0]
     som_table = pd.concat(
         [
-            summarise(
-                som_used.groupby(["seed", "condition"])[value].mean().reset_index(),
-                value,
-                ["condition"],
-            ).assign(measure=value)
+            summarise_over_seeds(som_used, value, ["condition"], bounds=RATE).assign(measure=value)
             for value in ("behaviour_purity", "action_purity")
         ]
         + [
-            summarise(
+            summarise_over_seeds(
                 som_used.groupby(["seed", "condition"]).size().rename("used_units").reset_index(),
                 "used_units",
                 ["condition"],
@@ -329,14 +328,18 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     )
     quality_table = pd.concat(
         [
-            summarise(quality, value, ["condition"]).assign(measure=value)
+            summarise_over_seeds(
+                quality, value, ["condition"], bounds=RATE if value == "topographic_error" else None
+            ).assign(measure=value)
             for value in ("quantisation_error", "qe_language", "qe_hidden", "topographic_error")
         ],
         ignore_index=True,
     )
-    stability_table = summarise(stability, "value", ["behaviour", "measure"])
+    stability_table = summarise_over_seeds(
+        stability, "value", ["behaviour", "measure"], bounds=RATE
+    )
     tests = test_summary(purity, topography)
-    claim_rows = claims(purity, topography)
+    values = claim_values(purity, topography)
     hm = units[units["area"] == "HM"]
     sm = units[units["area"] == "SOM"]
     som_first = som[som["seed"] == first]
@@ -358,7 +361,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "probe_selectivity_hm_eta",
                 plot_eta_map(hm, label="behaviour", seed=first),
-                f"HM sheet, seed {first}: eta-squared of behaviour (one-way ANOVA over trials)",
+                f"HM sheet, seed {first}: eta-squared of behaviour (one-way ANOVA over the "
+                "episodes' mean responses)",
             ),
             report.table("probe_selectivity_summary", summary),
             report.table("probe_selectivity_agreement", agreement),
@@ -383,12 +387,12 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.table("probe_selectivity_quality", quality_table),
             report.table("probe_selectivity_stability", stability_table),
             report.table("probe_selectivity_tests", tests),
-            interpretation(summary, agreement, purity, topography, stability, claim_rows),
+            interpretation(summary, agreement, purity, topography, stability, values),
         ]
     )
     report.section(NAME, TITLE, body)
     return {
-        f"claims_{NAME}": claim_rows,
+        f"claim_values_{NAME}": registry.section_values(NAME, values),
         "probe_selectivity_summary": summary.to_dict(orient="records"),
         "probe_selectivity_quality": quality_table.to_dict(orient="records"),
         "probe_selectivity_stability": stability_table.to_dict(orient="records"),

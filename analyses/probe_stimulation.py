@@ -2,15 +2,17 @@
 
 The paper predicts that "if the visually related mirror neurons alone are activated, e.g. by
 electrode stimulation, then neurons downstream would not be directly excited and no motor
-action would take place". Here the visually related mirror units (class 'mirror' of the
-vision-only classification, outside every motor receptive field), the canonical units
-(class 'motor' inside the field of each motor unit) and size-matched random sets are driven
-with added activation during performance: at step 2 (``HM.r2``, the direct path to the
-motor units) and at step 1 (``HM.r1``, which acts only through the SOM winner: the loop),
-over the trial states with their instructions and in the resting network (zero vision and
-language). An action is *evoked* when it becomes the motor unit the stimulated set drives
-most; the direct path's effect is also computed analytically (the output-potent
-projection ``W_td[motor, units]``).
+action would take place". Here the visually related mirror units (class 'mirror' outside
+every motor receptive field), the canonical units (class 'canonical' inside the field of
+each motor unit) and size-matched random sets are stimulated during performance as an
+electrode would do it: current injected into the units' net input, before the HM transfer
+function, so that their output stays in its range. The current is applied tonically, to the
+same units at both performance steps (``HM.both``), and per step: step 1 alone (``HM.r1``,
+which acts only through the SOM winner: the loop) and step 2 alone (``HM.r2``, the direct
+path to the motor units). Each set is also clamped to its units' observed maxima over the
+trial states. Contexts: the trial states with their instructions and the resting network
+(zero vision and language). An action is *evoked* when it becomes the motor unit the
+stimulated set drives most; the *sham* is the same pass with no current.
 """
 
 from __future__ import annotations
@@ -18,10 +20,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from mirror_analysis.claims import interval
 from mirror_analysis.encoding import encode_vision
 from mirror_analysis.plots.stimulation import plot_direct_vs_loop, plot_dose_response
-from mirror_analysis.statistics import summarise
 from mirror_analysis.stimulation import (
+    SITE_LABELS,
     Context,
     action_criterion,
     dose_thresholds,
@@ -29,14 +32,15 @@ from mirror_analysis.stimulation import (
     performance_context,
     resting_context,
     set_curves,
-    sign_flip_claim,
     stimulation_sets,
 )
 
+from . import registry
 from .common import Subject
 from .entry import entry_points
 from .probing import cached_together, class_units, probe_config, trials
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "probe_stimulation"
 TITLE = "Stimulation of F5: the paper's prediction, dose-response, direct path vs SOM loop"
@@ -44,13 +48,20 @@ TITLE = "Stimulation of F5: the paper's prediction, dose-response, direct path v
 REPEATS = 3
 #: Level of the motor receptive fields (fraction of each motor unit's largest weight).
 RF_LEVEL = 0.5
-#: Where the HM units are stimulated: the direct path and the loop.
-SITES = ("HM.r2", "HM.r1")
-#: "No motor action": at most this rate of stimulated states change their action.
-NO_ACTION = 0.05
+#: Where the HM units are stimulated: both steps (tonic), the loop, the direct path.
+SITES = ("HM.both", "HM.r1", "HM.r2")
+#: Clamp levels: quantiles of each unit's activations over the trial states (1 = maximum).
+CLAMP_LEVELS = (1.0,)
 #: The criterion for "an action takes place": this quantile of normal max motor output.
 CRITERION_QUANTILE = 0.05
 FRAMES = ("sets", "curves", "units")
+RATE = (0.0, 1.0)
+#: The registry entries of the mirror "no motor action" claims: (site, context).
+NO_ACTION_CLAIMS = {
+    "stim_mirror_no_action": ("HM.both", "trials"),
+    "stim_mirror_no_action_step1": ("HM.r1", "trials"),
+    "stim_mirror_no_action_resting": ("HM.both", "rest"),
+}
 
 
 def trial_context(subject: Subject) -> Context:
@@ -80,32 +91,49 @@ def stimulation_frames(
     doses: tuple[float, ...],
     *,
     rng: np.random.Generator,
-    alpha: float,
     seed: int,
 ) -> dict[str, pd.DataFrame]:
     """The unit sets, their dose-response curves and every HM unit's output gain.
 
-    ``mirror`` and ``canonical`` are the units of class 'mirror' and 'motor', ``fields``
-    the motor receptive fields ``(4, n_hidden)``; ``ctx`` the trial states.
+    ``mirror`` and ``canonical`` are the units of class 'mirror' and 'canonical', ``fields``
+    the motor receptive fields ``(4, n_hidden)``; ``ctx`` the trial states. The curves hold
+    the currents (``mode == 'current'``, one pass per dose, all states at once; dose 0 is
+    the sham) and the clamps to :data:`CLAMP_LEVELS` (``mode == 'clamp'``, the dose column
+    holding the quantile), both contexts, every site of :data:`SITES`.
     """
     sets = stimulation_sets(mirror, canonical, fields, repeats=REPEATS, rng=rng)
     rest = resting_context(net)
     criterion = action_criterion(ctx, CRITERION_QUANTILE)
-    curves = set_curves(net, sets, {"trials": ctx, "rest": rest}, doses, SITES, criterion=criterion)
+    contexts = {"trials": ctx, "rest": rest}
+    curves = pd.concat(
+        [
+            set_curves(net, sets, contexts, doses, SITES, criterion=criterion),
+            set_curves(
+                net,
+                sets,
+                contexts,
+                CLAMP_LEVELS,
+                SITES,
+                criterion=criterion,
+                mode="clamp",
+                reference=ctx,
+            ),
+        ],
+        ignore_index=True,
+    )
     curves["criterion"] = criterion
-    curves["alpha"] = alpha
     curves["rest_action"] = str(rest.base.action[0])
     curves["rest_max_motor"] = float(np.asarray(rest.base.motor).max())
     units = output_gains(net)
     unit = units["unit"].to_numpy()
     units["cls"] = np.select(
-        [np.isin(unit, mirror), np.isin(unit, canonical)], ["mirror", "motor"], default="other"
+        [np.isin(unit, mirror), np.isin(unit, canonical)], ["mirror", "canonical"], "other"
     )
     units["in_field"] = fields.any(axis=0)
     units["stimulated_as"] = np.select(
         [
             (units["cls"] == "mirror") & ~units["in_field"],
-            (units["cls"] == "motor") & units["in_field"],
+            (units["cls"] == "canonical") & units["in_field"],
         ],
         ["visually related mirror", "canonical in a motor field"],
         default="other",
@@ -117,17 +145,15 @@ def stimulation_frames(
 
 
 def compute(subject: Subject) -> dict[str, pd.DataFrame]:
-    """:func:`stimulation_frames` of the subject (classes from the vision-only classification)."""
-    cfg = probe_config(subject)
+    """:func:`stimulation_frames` of the subject (the field's unit classes)."""
     return stimulation_frames(
         subject.network,
         trial_context(subject),
         class_units(subject, "mirror"),
-        class_units(subject, "motor"),
+        class_units(subject, "canonical"),
         motor_fields(subject),
-        cfg.doses,
+        probe_config(subject).doses,
         rng=subject.rng("probe-stimulation"),
-        alpha=cfg.alpha,
         seed=subject.seed,
     )
 
@@ -137,17 +163,28 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
 
 
 # -- the section -----------------------------------------------------------------------------
+MEANS = (
+    "motor_change",
+    "action_change",
+    "target_rate",
+    "winner_change",
+    "action_taken",
+    "direct_motor_change",
+)
+
+
 def per_seed_means(curves: pd.DataFrame) -> pd.DataFrame:
     """Means over the sets of a kind (motor fields, random repeats): one row per seed."""
-    keys = ["seed", "kind", "site", "context", "dose"]
-    cols = ["motor_change", "action_change", "target_rate", "winner_change", "action_taken"]
-    cols += ["predicted_motor_change"]
-    return curves.groupby(keys, sort=True, observed=True)[cols].mean().reset_index()
+    keys = ["seed", "kind", "mode", "site", "context", "dose"]
+    return curves.groupby(keys, sort=True, observed=True)[list(MEANS)].mean().reset_index()
 
 
-def _at(means: pd.DataFrame, kind: str, site: str, context: str, dose: float) -> pd.Series:
+def _at(
+    means: pd.DataFrame, kind: str, site: str, context: str, dose: float, mode: str = "current"
+) -> pd.DataFrame:
     rows = means[
         (means["kind"] == kind)
+        & (means["mode"] == mode)
         & (means["site"] == site)
         & (means["context"] == context)
         & np.isclose(means["dose"], dose)
@@ -155,16 +192,95 @@ def _at(means: pd.DataFrame, kind: str, site: str, context: str, dose: float) ->
     return rows.set_index("seed")
 
 
+def claim_values(curves: pd.DataFrame, units: pd.DataFrame) -> pd.DataFrame:
+    """The per-seed values of this section's registry entries (long form ``claim, seed,
+    value``), all at the top current dose.
+
+    - ``stim_mirror_no_action`` (both steps, trial states), ``..._step1`` (step 1 only,
+      trial states), ``..._resting`` (both steps, resting network): the action-change rate
+      of the visually related mirror units (kind ``'mirror_all'``) minus the sham's (dose 0,
+      the same pass without current).
+    - ``stim_canonical_vs_mirror``: the evoked-action rate of the canonical sets minus that
+      of the size-matched mirror sets (both steps, trial states; means over the sets).
+    - ``stim_gain_ratio``: the log ratio of the mean output-potent gain of canonical units
+      in a motor field over that of the visually related mirror units.
+    - ``stim_involuntary``: the evoked-action rate of the canonical sets in the resting
+      network (both steps); a set whose own motor unit is the resting action already is not
+      counted (its rate is undefined).
+
+    A seed without the sets a value needs has NaN.
+    """
+    means = per_seed_means(curves[curves["mode"] == "current"])
+    seeds = sorted(int(s) for s in curves["seed"].unique())
+    top = float(curves.loc[curves["mode"] == "current", "dose"].max())
+    sham = float(curves.loc[curves["mode"] == "current", "dose"].min())
+
+    def value(kind: str, site: str, context: str, col: str, dose: float = top) -> pd.Series:
+        return _at(means, kind, site, context, dose)[col].reindex(seeds)
+
+    out: dict[str, pd.Series] = {}
+    for key, (site, context) in NO_ACTION_CLAIMS.items():
+        rate = value("mirror_all", site, context, "action_change")
+        out[key] = rate - value("mirror_all", site, context, "action_change", sham)
+    out["stim_canonical_vs_mirror"] = value("canonical", "HM.both", "trials", "target_rate") - (
+        value("mirror", "HM.both", "trials", "target_rate")
+    )
+    gains = (
+        units[units["stimulated_as"] != "other"]
+        .pivot_table(index="seed", columns="stimulated_as", values="gain", aggfunc="mean")
+        .reindex(seeds)
+    )
+    nan = pd.Series(np.nan, index=gains.index)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.log(
+            gains.get("canonical in a motor field", nan) / gains.get("visually related mirror", nan)
+        )
+    out["stim_gain_ratio"] = ratio.where(np.isfinite(ratio))
+    out["stim_involuntary"] = value("canonical", "HM.both", "rest", "target_rate")
+    rows = [
+        {"claim": key, "seed": seed, "value": float(series.get(seed, np.nan))}
+        for key in registry.section_keys(NAME)
+        for series in [out[key]]
+        for seed in seeds
+    ]
+    return pd.DataFrame(rows, columns=["claim", "seed", "value"])
+
+
+def mirror_per_seed(curves: pd.DataFrame) -> pd.DataFrame:
+    """Per seed and context, the visually related mirror units' action-change rate at the top
+    current dose at step 1, step 2 and both steps, and the sham's (both steps, dose 0)."""
+    cur = curves[(curves["mode"] == "current") & (curves["kind"] == "mirror_all")]
+    if cur.empty:
+        return pd.DataFrame(columns=["seed", "context", "units"])
+    top, sham = float(cur["dose"].max()), float(cur["dose"].min())
+    at = cur[np.isclose(cur["dose"], top)]
+    wide = at.pivot_table(
+        index=["seed", "context"], columns="site", values="action_change", aggfunc="mean"
+    )
+    wide = wide.reindex(columns=["HM.r1", "HM.r2", "HM.both"])
+    wide.columns = [SITE_LABELS[s] for s in wide.columns]
+    shams = (
+        cur[np.isclose(cur["dose"], sham) & (cur["site"] == "HM.both")]
+        .set_index(["seed", "context"])["action_change"]
+        .rename("sham (both steps, dose 0)")
+    )
+    n = at.groupby(["seed", "context"])["n_units"].first().rename("units")
+    return pd.concat([n, wide, shams], axis=1).reset_index()
+
+
 def direct_vs_loop(means: pd.DataFrame, top: float) -> pd.DataFrame:
-    """Motor change per unit dose at the top dose: analytic and measured direct path, loop."""
+    """Motor change per unit dose at the top current dose: each site, and the direct path's
+    share of the tonic stimulation, per seed and set kind (trial states)."""
     parts = []
     for path, site, col in (
-        ("direct, analytic (W_td[motor] projection)", "HM.r2", "predicted_motor_change"),
-        ("direct, measured (HM.r2)", "HM.r2", "motor_change"),
-        ("loop, measured (HM.r1 via SOM)", "HM.r1", "motor_change"),
+        ("direct path (step 2 only)", "HM.r2", "motor_change"),
+        ("loop (step 1 only)", "HM.r1", "motor_change"),
+        ("tonic (both steps)", "HM.both", "motor_change"),
+        ("tonic: its direct share", "HM.both", "direct_motor_change"),
     ):
         rows = means[
-            (means["site"] == site)
+            (means["mode"] == "current")
+            & (means["site"] == site)
             & (means["context"] == "trials")
             & np.isclose(means["dose"], top)
         ]
@@ -181,177 +297,84 @@ def direct_vs_loop(means: pd.DataFrame, top: float) -> pd.DataFrame:
     return pd.concat(parts, ignore_index=True)
 
 
-def claims(
-    means: pd.DataFrame, units: pd.DataFrame, top: float, alpha: float
-) -> list[dict[str, object]]:
-    """The paper's stimulation claims, each tested across seeds at the top dose."""
-    seeds = sorted(means["seed"].unique())
-    n = len(seeds)
+def effect(
+    values: pd.Series | np.ndarray,
+    bounds: tuple[float, float] | None = RATE,
+    *,
+    percent: bool = True,
+) -> str:
+    """'mean [95 % interval low, high]' over seeds (:func:`mirror_analysis.claims.interval`:
+    bounded for a rate, Student-t for ``bounds=None``), in percent or to two decimals."""
+    x = np.asarray(values, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return "undefined"
 
-    def value(kind: str, site: str, context: str, col: str) -> pd.Series:
-        return _at(means, kind, site, context, top)[col].reindex(seeds)
+    def fmt(v: float) -> str:
+        return f"{v:.1%}" if percent else f"{v:.2f}"
 
-    out = []
-    mirror_direct = value("mirror_all", "HM.r2", "trials", "action_change")
-    out.append(
-        sign_flip_claim(
-            "if the visually related mirror neurons alone are activated ... no motor action "
-            "would take place (direct path)",
-            f"all visually related mirror units driven at HM.r2 with dose {top:g} over the "
-            f"trial states: one-sided exact sign-flip test across {n} seeds that the "
-            f"action-change rate is below {NO_ACTION:g}",
-            NO_ACTION - mirror_direct,
-            effect_size=float(mirror_direct.mean()),
-            effect_measure="action-change rate",
-            alpha=alpha,
-        )
-    )
-    canon = value("canonical", "HM.r2", "trials", "target_rate")
-    matched = value("mirror", "HM.r2", "trials", "target_rate")
-    out.append(
-        sign_flip_claim(
-            "mirror stimulation evokes no motor action where canonical (motor-field) "
-            "stimulation does",
-            f"evoked-action rate at HM.r2, dose {top:g}, trial states: canonical sets vs "
-            f"size-matched visually related mirror sets, paired one-sided exact sign-flip "
-            f"test across {n} seeds",
-            canon - matched,
-            effect_size=float((canon - matched).mean()),
-            effect_measure="difference in evoked-action rate",
-            alpha=alpha,
-        )
-    )
-    gains = units[units["stimulated_as"] != "other"].pivot_table(
-        index="seed", columns="stimulated_as", values="gain", aggfunc="mean"
-    )
-    ratio = np.log(
-        gains.get("canonical in a motor field", pd.Series(np.nan, index=gains.index))
-        / gains.get("visually related mirror", pd.Series(np.nan, index=gains.index))
-    )
-    out.append(
-        sign_flip_claim(
-            "neurons downstream would not be directly excited (per unit)",
-            "mean output-potent gain ||W_td[motor, u]|| of canonical units in a motor field "
-            "vs visually related mirror units: one-sided exact sign-flip test of the "
-            f"log ratio across {n} seeds",
-            ratio,
-            effect_size=float(np.exp(np.nanmean(ratio))) if ratio.notna().any() else np.nan,
-            effect_measure="ratio of mean output-potent gains (canonical / mirror)",
-            alpha=alpha,
-        )
-    )
-    mirror_loop = value("mirror_all", "HM.r1", "trials", "action_change")
-    out.append(
-        sign_flip_claim(
-            "no motor action would take place (stimulation in step 1, through the SOM loop)",
-            f"all visually related mirror units driven at HM.r1 with dose {top:g}: one-sided "
-            f"exact sign-flip test across {n} seeds that the action-change rate is below "
-            f"{NO_ACTION:g}",
-            NO_ACTION - mirror_loop,
-            effect_size=float(mirror_loop.mean()),
-            effect_measure="action-change rate",
-            alpha=alpha,
-        )
-    )
-    mirror_rest = value("mirror_all", "HM.r2", "rest", "action_change")
-    out.append(
-        sign_flip_claim(
-            "no motor action would take place (electrode in the resting network)",
-            f"all visually related mirror units driven at HM.r2 with dose {top:g} in the "
-            f"resting network (zero vision and language): one-sided exact sign-flip test "
-            f"across {n} seeds that the action-change rate is below {NO_ACTION:g}",
-            NO_ACTION - mirror_rest,
-            effect_size=float(mirror_rest.mean()),
-            effect_measure="action-change rate",
-            alpha=alpha,
-        )
-    )
-    canon_rest = value("canonical", "HM.r2", "rest", "target_rate")
-    out.append(
-        sign_flip_claim(
-            "F5: stimulation of neurons leads to involuntary limb movements",
-            f"canonical sets driven at HM.r2 with dose {top:g} in the resting network: "
-            f"one-sided exact sign-flip test across {n} seeds that the rate of evoking the "
-            "set's own motor unit exceeds 0.5",
-            canon_rest - 0.5,
-            effect_size=float(canon_rest.mean()),
-            effect_measure="evoked-action rate",
-            alpha=alpha,
-        )
-    )
-    return out
+    mean, low, high = interval(x, bounds)
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return f"{fmt(mean)} (one seed, no interval)"
+    return f"{fmt(mean)} [95 % interval {fmt(low)}, {fmt(high)}]"
 
 
-def _pct(x: float) -> str:
-    return "n/a" if not np.isfinite(x) else f"{x:.0%}"
+def interpretation(means: pd.DataFrame, values: pd.DataFrame, thresholds: pd.DataFrame) -> str:
+    top = float(means.loc[means["mode"] == "current", "dose"].max())
 
+    def col(kind: str, site: str, context: str, name: str) -> pd.Series:
+        return _at(means, kind, site, context, top)[name]
 
-def interpretation(means: pd.DataFrame, thresholds: pd.DataFrame, top: float) -> str:
-    def m(kind: str, site: str, context: str, col: str) -> float:
-        return float(_at(means, kind, site, context, top)[col].mean())
+    def claim(key: str) -> pd.Series:
+        return values.loc[values["claim"] == key, "value"]
 
-    canon, mirror = (
-        m("canonical", "HM.r2", "trials", "target_rate"),
-        m("mirror", "HM.r2", "trials", "target_rate"),
-    )
-    mirror_all = m("mirror_all", "HM.r2", "trials", "action_change")
-    worst = float(_at(means, "mirror_all", "HM.r2", "trials", top)["action_change"].max())
-    loop = m("mirror_all", "HM.r1", "trials", "action_change")
-    loop_winner = m("mirror_all", "HM.r1", "trials", "winner_change")
     th = thresholds[
         (thresholds["kind"] == "canonical")
-        & (thresholds["site"] == "HM.r2")
+        & (thresholds["site"] == "HM.both")
         & (thresholds["context"] == "trials")
     ]
     reached = th[th["status"] == "reached"]["threshold"]
     th_text = (
-        f"its threshold (evoked-action rate 50 %) is reached in {len(reached)} of {len(th)} "
-        f"seeds, at a median dose of {reached.median():.2f}"
+        f"their threshold (evoked-action rate 50 %) is reached in {len(reached)} of {len(th)} "
+        f"seeds, at a median current of {reached.median():.2f}"
         if len(reached)
-        else f"its threshold (evoked-action rate 50 %) is not reached within the doses in "
+        else f"their threshold (evoked-action rate 50 %) is not reached within the doses in "
         f"any of the {len(th)} seeds"
     )
     first = (
-        f"At the top dose ({top:g}) on the direct path, canonical sets evoke their motor "
-        f"unit's action in {_pct(canon)} of the trial states and size-matched visually "
-        f"related mirror sets in {_pct(mirror)}; {th_text}."
+        f"At the top current ({top:g}, both steps) canonical sets evoke their motor unit's "
+        f"action in {effect(col('canonical', 'HM.both', 'trials', 'target_rate'))} of the "
+        f"trial states and size-matched visually related mirror sets in "
+        f"{effect(col('mirror', 'HM.both', 'trials', 'target_rate'))}; {th_text}."
     )
-    if worst < NO_ACTION:
-        verdict = f", below the {NO_ACTION:.0%} tolerance in every seed, as the paper predicts."
-    elif mirror_all < NO_ACTION:
-        verdict = (
-            f", below the {NO_ACTION:.0%} tolerance on average but not in every seed (up to "
-            f"{_pct(worst)}): nearly, not strictly, the paper's 'no motor action'."
-        )
-    else:
-        verdict = ", against the paper's prediction of no motor action."
     second = (
-        f"Driving all visually related mirror units at once changes the action in "
-        f"{_pct(mirror_all)} of the states through the direct path (mean over seeds)" + verdict
+        "Current into all visually related mirror units at once changes the action, minus "
+        f"the sham, in {effect(claim('stim_mirror_no_action'), None)} of the trial states "
+        f"with both steps, {effect(claim('stim_mirror_no_action_step1'), None)} with step 1 "
+        f"alone (the SOM winner changes in "
+        f"{effect(col('mirror_all', 'HM.r1', 'trials', 'winner_change'))}) and "
+        f"{effect(col('mirror_all', 'HM.r2', 'trials', 'action_change'))} with step 2 alone; "
+        f"in the resting network, {effect(claim('stim_mirror_no_action_resting'), None)} "
+        "with both steps (per seed and step in the table above). The 'no motor action' "
+        "claims are equivalence tests with a 0.05 margin, tested in the claims table."
     )
-    third = (
-        f"Through the SOM loop (step 1) the same stimulation changes the SOM winner in "
-        f"{_pct(loop_winner)} and the action in {_pct(loop)} of the states"
-        + (
-            ": the loop, not the direct path, is where mirror units reach the motor output."
-            if loop >= NO_ACTION
-            else ": the loop is silent too."
-        )
-    )
-    return " ".join([first, second, third])
+    return " ".join([first, second])
 
 
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
     curves, units, sets = (frames[f"{NAME}_{w}"] for w in ("curves", "units", "sets"))
-    top = float(curves["dose"].max())
-    alpha = float(curves["alpha"].iloc[0])
+    currents = curves[curves["mode"] == "current"]
+    top = float(currents["dose"].max())
     means = per_seed_means(curves)
-    thresholds = dose_thresholds(curves, "target_rate", ("seed", "kind", "site", "context"))
-    at_top = means[np.isclose(means["dose"], top)]
+    thresholds = dose_thresholds(currents, "target_rate", ("seed", "kind", "site", "context"))
+    values = claim_values(curves, units)
+    at_top = means[
+        ((means["mode"] == "current") & np.isclose(means["dose"], top)) | (means["mode"] == "clamp")
+    ]
     table = []
-    for col in ("target_rate", "action_change", "winner_change", "motor_change"):
-        s = summarise(at_top.dropna(subset=[col]), col, ["kind", "site", "context"])
-        s.insert(3, "measure", col)
+    for col in ("target_rate", "action_change", "winner_change"):
+        s = summarise_over_seeds(at_top, col, ["kind", "mode", "site", "context"], bounds=RATE)
+        s.insert(4, "measure", col)
         table.append(s)
     table = pd.concat(table, ignore_index=True)
     status = (
@@ -365,7 +388,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         .reset_index()
     )
     dvl = direct_vs_loop(means, top)
-    dvl_table = summarise(dvl.dropna(subset=["per_dose"]), "per_dose", ["kind", "path"])
+    dvl_table = summarise_over_seeds(dvl.dropna(subset=["per_dose"]), "per_dose", ["kind", "path"])
     sizes = (
         sets.groupby(["seed", "kind"])["set_id"]
         .nunique()
@@ -380,13 +403,20 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             .reset_index()
         )
     )
-    claim_rows = claims(means, units, top, alpha)
+    per_seed_mirror = mirror_per_seed(curves)
+    cur_means = means[means["mode"] == "current"]
     fig_curves = plot_dose_response(
-        means,
+        cur_means,
         value="target_rate",
         thresholds=thresholds,
-        title="Evoked-action rate",
+        title="Evoked-action rate (current injected before f)",
         ylabel="evoked-action rate",
+    )
+    fig_change = plot_dose_response(
+        cur_means,
+        value="action_change",
+        title="Action-change rate (current injected before f)",
+        ylabel="action-change rate",
     )
     fig_dvl = plot_direct_vs_loop(dvl)
     rest = curves.drop_duplicates("seed")[["seed", "rest_action", "rest_max_motor", "criterion"]]
@@ -394,36 +424,52 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     body = "\n\n".join(
         [
             (__doc__ or "").split("\n\n", 1)[1].strip(),
-            "Unit sets per seed (number of sets and mean units per set):",
+            f"Doses are currents in net-input units (f(0) = 1/65; a resting unit reaches f = "
+            f"0.5 at log(64)/2 = 2.08 and f({top:g}) = {1 / (1 + 64 * np.exp(-2 * top)):.2f}); "
+            "clamps set each unit to its observed maximum over the trial states. Unit sets per "
+            "seed (number of sets and mean units per set):",
             report.table("probe_stimulation_sets", sizes, digits=1),
+            f"The visually related mirror units, per seed: action-change rate at the top "
+            f"current ({top:g}) injected at step 1 only, step 2 only and both steps, and the "
+            "sham (the same pass with no current, which should change nothing):",
+            report.table("probe_stimulation_mirror_per_seed", per_seed_mirror),
             report.figure(
                 "probe_stimulation_dose_response",
                 fig_curves,
-                "Evoked-action rate against dose (mean and sd over seeds) per unit set, "
-                "site and context; dotted lines: median threshold where reached",
+                "Evoked-action rate against injected current (mean and sd over seeds) per unit "
+                "set, site and context; dotted lines: median threshold where reached",
             ),
+            report.figure(
+                "probe_stimulation_action_change",
+                fig_change,
+                "Action-change rate against injected current (mean and sd over seeds) per unit "
+                "set, site and context",
+            ),
+            "At the top current and at the clamp to the observed maximum (mean over seeds, "
+            "95 % interval bounded to [0, 1]):",
             report.table("probe_stimulation_top_dose", table),
             report.table("probe_stimulation_thresholds", status),
             report.figure(
                 "probe_stimulation_direct_vs_loop",
                 fig_dvl,
-                "Motor change per unit of dose at the top dose: the direct path "
-                "(analytic output-potent projection and measured at HM.r2) and the loop "
-                "(measured at HM.r1)",
+                "Motor change per unit of current at the top dose: the direct path (step 2 "
+                "only), the loop (step 1 only), the tonic stimulation (both steps) and the "
+                "direct path's share of it",
             ),
             report.table("probe_stimulation_direct_vs_loop", dvl_table),
             f"The resting network (zero vision and language) is not quiet: its SOM always "
             f"has a winner, whose HM weights drive the motor units; its largest motor "
             f"activation reaches the action criterion (the {CRITERION_QUANTILE:.0%} quantile "
             f"of normal performance) in {acts} of {len(rest)} seeds.",
-            interpretation(means, thresholds, top),
+            interpretation(means, values, thresholds),
         ]
     )
     report.section(NAME, TITLE, body)
     return {
-        f"claims_{NAME}": claim_rows,
+        f"claim_values_{NAME}": registry.section_values(NAME, values),
         "probe_stimulation_top_dose": table.to_dict(orient="records"),
         "probe_stimulation_thresholds": status.to_dict(orient="records"),
+        "probe_stimulation_mirror_per_seed": per_seed_mirror.to_dict(orient="records"),
     }
 
 

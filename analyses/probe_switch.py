@@ -9,10 +9,12 @@ during the trials of another behaviour (their distances lowered by a dose counte
 *switch margins*: the median distance the set's best unit lacks to the winner in 'pick'
 trials, so that at dose 1 half of those states could switch), and compared with
 stimulating as many HM units most active in that word's trials (at step 1 and at step 2)
-and with size-matched random SOM units. The switch rate is the fraction of states whose two
-instructions disagree in which the action becomes the stimulated word's action. Every
-single unit is also stimulated alone in the resting network (a microstimulation map), and
-'pick' and 'go' episodes run in the PyBullet arena with the 'go' SOM units stimulated.
+and with size-matched random SOM units. HM units receive current injected into their net
+input, before the transfer function, at step 1, at step 2 or at both steps. The switch rate
+is the fraction of states whose two instructions disagree in which the action becomes the
+stimulated word's action. Every single unit is also stimulated alone in the resting network
+(a microstimulation map), and 'pick' and 'go' episodes run in the PyBullet arena with the
+'go' SOM units stimulated.
 """
 
 from __future__ import annotations
@@ -27,7 +29,6 @@ from mirror_analysis.plots.stimulation import (
     plot_survey_maps,
     plot_switch_curves,
 )
-from mirror_analysis.statistics import summarise
 from mirror_analysis.stimulation import (
     action_criterion,
     check_doses,
@@ -37,17 +38,19 @@ from mirror_analysis.stimulation import (
     performance_context,
     preferring_units,
     resting_context,
-    sign_flip_claim,
     stimulation,
     switch_margin,
     winner_margin,
 )
 
+from . import registry
 from .closed_loop import max_steps, rollout
 from .common import Subject
 from .entry import entry_points
+from .probe_stimulation import RATE, effect
 from .probing import cached_together, probe_config, recording
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "probe_switch"
 TITLE = "The F6 switch: SOM vs HM stimulation, in open and closed loop"
@@ -55,9 +58,9 @@ TITLE = "The F6 switch: SOM vs HM stimulation, in open and closed loop"
 REPEATS = 3
 #: The pair the paper's example names: 'go' SOM units stimulated during 'pick'.
 PRIMARY = ("pick", "go")
-#: "Unable to evoke": at most this fraction of single SOM units evokes an action at rest.
-NO_ACTION = 0.05
 CRITERION_QUANTILE = 0.05
+#: Where the HM word units receive current: step 1, step 2, both steps (tonic).
+HM_SITES = ("HM.r1", "HM.r2", "HM.both")
 FRAMES = ("sets", "curves", "survey", "episodes", "trajectories")
 
 
@@ -131,7 +134,7 @@ def closed_loop(
 
     net, teacher = subject.network, subject.teacher
     rule = EitherEnd(teacher)
-    models = {False: net, True: Perturbed(net, [stimulation("SOM.distance", som_units, dose)])}
+    models = {False: net, True: Perturbed(net, stimulation("SOM.distance", som_units, dose))}
     rng = subject.rng("probe-switch-closed-loop")
     episodes, paths = [], []
     with BulletEmbodiment() as body:
@@ -175,7 +178,6 @@ def open_loop_frames(
     doses: tuple[float, ...],
     *,
     rng: np.random.Generator,
-    alpha: float,
     seed: int,
 ) -> dict[str, pd.DataFrame]:
     """The unit sets, the switch curves and the resting-network survey of one network.
@@ -218,7 +220,7 @@ def open_loop_frames(
             for (trials_of, w, area, kind, repeat), us in units.items():
                 if w != word or trials_of not in ("any", b):
                     continue
-                for site in ("SOM.distance",) if area == "SOM" else ("HM.r1", "HM.r2"):
+                for site in ("SOM.distance",) if area == "SOM" else HM_SITES:
                     d = som_doses if area == "SOM" else doses
                     label = f"{area} {kind} units" + ("" if area == "SOM" else f" @ {site}")
                     f = dose_response(net, ctx, us, d, site, target=target, criterion=criterion)
@@ -235,7 +237,6 @@ def open_loop_frames(
     curves["switch_margin"] = margin
     curves["winner_margin"] = winner_margin(all_trials)
     curves["criterion"] = criterion
-    curves["alpha"] = alpha
     curves["rest_action"] = str(rest.base.action[0])
     survey = pd.concat(
         [
@@ -243,6 +244,7 @@ def open_loop_frames(
             for site, d, size in (
                 ("HM.r2", doses, net.layout.n_hidden),
                 ("HM.r1", doses, net.layout.n_hidden),
+                ("HM.both", doses, net.layout.n_hidden),
                 ("SOM.distance", som_doses, net.som.n_units),
             )
         ],
@@ -265,7 +267,6 @@ def compute(subject: Subject) -> dict[str, pd.DataFrame]:
         rec.arrays[("execution", "HM.r2")],
         cfg.doses,
         rng=subject.rng("probe-switch"),
-        alpha=cfg.alpha,
         seed=subject.seed,
     )
     sets = out["sets"]
@@ -293,79 +294,48 @@ def seed_means(curves: pd.DataFrame) -> pd.DataFrame:
     return curves.groupby(keys, sort=False, observed=True)[cols].mean().reset_index()
 
 
-def claims(
-    means: pd.DataFrame, survey: pd.DataFrame, episodes: pd.DataFrame, alpha: float
-) -> list[dict[str, object]]:
+def claim_values(means: pd.DataFrame, survey: pd.DataFrame, episodes: pd.DataFrame) -> pd.DataFrame:
+    """The per-seed values of this section's registry entries (long form ``claim, seed,
+    value``), at the top dose:
+
+    - ``f6_switch_word``: the rate at which the 'go' SOM word units, excited during 'pick'
+      trial states, switch the action to the 'go' instruction's (states where the two
+      instructions disagree);
+    - ``f6_switch_closed_loop``: the rate of 'pick' episodes ending at 'go''s end condition
+      with those units excited minus without;
+    - ``f6_no_fast_response``: the fraction of single SOM units that change the resting
+      action when excited alone.
+    """
     top = float(means["dose_rel"].max())
-    seeds = sorted(means["seed"].unique())
-    n = len(seeds)
+    seeds = sorted(int(s) for s in means["seed"].unique())
     trials, word = PRIMARY
     pair = f"'{trials}' trials, '{word}' units"
-
-    def switch(stimulated: str) -> pd.Series:
-        return (
-            means[
-                (means["pair"] == pair)
-                & (means["stimulated"] == stimulated)
-                & np.isclose(means["dose_rel"], top)
-            ]
-            .set_index("seed")["target_rate"]
-            .reindex(seeds)
-        )
-
-    out = []
-    for stimulated, which in (
-        ("SOM word units", f"the '{word}' SOM units (winners of '{word}' execution trials)"),
-        ("SOM recruited units", f"the SOM units the '{word}' instruction recruits there"),
-    ):
-        rate = switch(stimulated)
-        out.append(
-            sign_flip_claim(
-                "F6 rather acts as a switch, facilitating or suppressing the effects of F5 "
-                f"unit activations ({stimulated.replace(' units', '')})",
-                f"{which} excited by {top:g} switch margins during '{trials}' trial states: "
-                f"one-sided exact sign-flip test across {n} seeds that the rate of switching "
-                f"to the '{word}' instruction's action exceeds 0.5",
-                rate - 0.5,
-                effect_size=float(rate.mean()),
-                effect_measure="switch rate",
-                alpha=alpha,
-            )
-        )
+    switch = (
+        means[
+            (means["pair"] == pair)
+            & (means["stimulated"] == "SOM word units")
+            & np.isclose(means["dose_rel"], top)
+        ]
+        .set_index("seed")["target_rate"]
+        .reindex(seeds)
+    )
     ep = episodes[episodes["behaviour"] == trials]
     rate = (
         ep.assign(go=ep["status"] == "go_end")
         .pivot_table(index="seed", columns="stimulated", values="go", aggfunc="mean")
         .reindex(seeds)
     )
-    diff = rate.get(True, np.nan) - rate.get(False, np.nan)
-    out.append(
-        sign_flip_claim(
-            "F6 acts as a switch (closed loop in the arena)",
-            f"'{trials}' episodes with the '{word}' SOM units excited ({top:g} switch margins) "
-            f"vs the same starts unstimulated: rate of ending at '{word}''s end condition, "
-            f"paired one-sided exact sign-flip test across {n} seeds",
-            diff,
-            effect_size=float(np.nanmean(diff)) if np.isfinite(diff).any() else np.nan,
-            effect_measure="difference in the rate of reaching 'go''s end condition",
-            alpha=alpha,
-        )
-    )
+    nan = pd.Series(np.nan, index=rate.index)
+    loop = rate.get(True, nan) - rate.get(False, nan)
     som = survey[(survey["site"] == "SOM.distance") & np.isclose(survey["dose_rel"], top)]
     frac = som.groupby("seed")["action_change"].mean().reindex(seeds)
-    out.append(
-        sign_flip_claim(
-            "F6 is itself unable to evoke reliable and fast motor responses",
-            f"every SOM unit excited alone by {top:g} switch margins in the resting network: "
-            f"one-sided exact sign-flip test across {n} seeds that the fraction of units "
-            f"changing the resting action is below {NO_ACTION:g}",
-            NO_ACTION - frac,
-            effect_size=float(frac.mean()),
-            effect_measure="fraction of SOM units evoking an action change",
-            alpha=alpha,
-        )
-    )
-    return out
+    out = {"f6_switch_word": switch, "f6_switch_closed_loop": loop, "f6_no_fast_response": frac}
+    rows = [
+        {"claim": key, "seed": seed, "value": float(out[key].get(seed, np.nan))}
+        for key in registry.section_keys(NAME)
+        for seed in seeds
+    ]
+    return pd.DataFrame(rows, columns=["claim", "seed", "value"])
 
 
 def interpretation(means: pd.DataFrame, survey: pd.DataFrame, episodes: pd.DataFrame) -> str:
@@ -373,53 +343,46 @@ def interpretation(means: pd.DataFrame, survey: pd.DataFrame, episodes: pd.DataF
     trials, word = PRIMARY
     pair = f"'{trials}' trials, '{word}' units"
     at = means[(means["pair"] == pair) & np.isclose(means["dose_rel"], top)]
-    rate = at.groupby("stimulated")["target_rate"].mean()
-    som = float(rate.get("SOM word units", np.nan))
-    hm1 = float(rate.get("HM word units @ HM.r1", np.nan))
-    hm2 = float(rate.get("HM word units @ HM.r2", np.nan))
-    rnd = float(rate.get("SOM random units", np.nan))
-    som_min = float(at[at["stimulated"] == "SOM word units"]["target_rate"].min())
-    rec = float(rate.get("SOM recruited units", np.nan))
-    best = max(som, rec)
+
+    def rate(stimulated: str) -> str:
+        return effect(at.loc[at["stimulated"] == stimulated, "target_rate"])
+
     first = (
         f"Exciting the '{word}' SOM units by {top:g} switch margins during '{trials}' "
-        f"switches the action to the '{word}' instruction's in {som:.0%} of the states where "
-        f"the two instructions disagree, and exciting the SOM units that '{word}' recruits in "
-        f"those states in {rec:.0%} (random SOM units: {rnd:.0%}); stimulating as many "
-        f"'{word}'-preferring HM units switches {hm1:.0%} at step 1 and {hm2:.0%} at step 2"
-        + (
-            (
-                ": the SOM acts as a switch"
-                + (
-                    "."
-                    if som_min > 0.5
-                    else f", on average (in some seed its units switch only {som_min:.0%})."
-                )
-            )
-            if best > max(0.5, hm1, hm2)
-            else ": the SOM is not the better switch here."
-        )
+        f"switches the action to the '{word}' instruction's in {rate('SOM word units')} of the "
+        f"states where the two instructions disagree, and exciting the SOM units that "
+        f"'{word}' recruits there in {rate('SOM recruited units')} (random SOM units: "
+        f"{rate('SOM random units')}). Current ({top:g}) into as many '{word}'-preferring HM "
+        f"units switches {rate('HM word units @ HM.r1')} at step 1, "
+        f"{rate('HM word units @ HM.r2')} at step 2 and {rate('HM word units @ HM.both')} at "
+        "both steps."
     )
     sv = survey[np.isclose(survey["dose_rel"], top)]
-    frac = sv.groupby("site")["action_change"].mean()
+    frac = sv.groupby(["site", "seed"])["action_change"].mean()
+
+    def single(site: str) -> str:
+        return effect(frac.get(site, pd.Series(dtype=float)))
+
     second = (
-        f"In the resting network, single SOM units change the action in "
-        f"{frac.get('SOM.distance', np.nan):.0%} of the cases and single HM units in "
-        f"{frac.get('HM.r2', np.nan):.0%} (step 2) at the top dose"
-        + (
-            ", so in this model F6 stimulation does evoke motor responses, against the paper."
-            if frac.get("SOM.distance", 0) >= NO_ACTION
-            else ", as the paper says of F6."
-        )
+        f"In the resting network at the top dose, single SOM units change the action in "
+        f"{single('SOM.distance')} of the cases, single HM units receiving current in "
+        f"{single('HM.r2')} (step 2), {single('HM.r1')} (step 1) and {single('HM.both')} "
+        "(both steps); the F6 claims are tested in the claims table."
     )
     ep = episodes[episodes["behaviour"] == trials]
-    go = ep.groupby("stimulated")["status"].apply(lambda s: float((s == "go_end").mean()))
-    docked = ep.groupby("stimulated")["status"].apply(lambda s: float((s == "docked").mean()))
+    per_seed = (
+        ep.assign(go=ep["status"] == "go_end", docked=ep["status"] == "docked")
+        .groupby(["stimulated", "seed"])[["go", "docked"]]
+        .mean()
+    )
+
+    def ends(stimulated: bool, what: str) -> str:
+        return effect(per_seed.loc[stimulated, what] if stimulated in per_seed.index else [])
+
     third = (
         f"In the arena, '{trials}' episodes end at '{word}''s end condition in "
-        f"{go.get(True, np.nan):.0%} with stimulation against {go.get(False, np.nan):.0%} "
-        f"without, and dock in {docked.get(True, np.nan):.0%} against "
-        f"{docked.get(False, np.nan):.0%}."
+        f"{ends(True, 'go')} with stimulation against {ends(False, 'go')} without, and dock "
+        f"in {ends(True, 'docked')} against {ends(False, 'docked')}."
     )
     return " ".join([first, second, third])
 
@@ -427,21 +390,16 @@ def interpretation(means: pd.DataFrame, survey: pd.DataFrame, episodes: pd.DataF
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
     curves, survey = frames[f"{NAME}_curves"], frames[f"{NAME}_survey"]
     episodes, paths = frames[f"{NAME}_episodes"], frames[f"{NAME}_trajectories"]
-    alpha = float(curves["alpha"].iloc[0])
     means = seed_means(curves)
     top = float(means["dose_rel"].max())
     switch = means[means["trials"] != "rest"]
     at_top = switch[np.isclose(switch["dose_rel"], top)]
-    table = summarise(at_top, "target_rate", ["pair", "stimulated"])
+    table = summarise_over_seeds(at_top, "target_rate", ["pair", "stimulated"], bounds=RATE)
     margins = curves.drop_duplicates("seed")[
         ["seed", "switch_margin", "winner_margin", "criterion", "rest_action"]
     ]
     sv = survey[np.isclose(survey["dose_rel"], top)]
-    survey_table = summarise(
-        sv.groupby(["seed", "site"])["action_change"].mean().reset_index(),
-        "action_change",
-        ["site"],
-    )
+    survey_table = summarise_over_seeds(sv, "action_change", ["site"], bounds=RATE)
     outcome = (
         episodes.groupby(["seed", "behaviour", "stimulated"])["status"]
         .value_counts(normalize=True)
@@ -456,12 +414,9 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         .reset_index()
     )
     first_seed = int(paths["seed"].min())
-    claim_rows = claims(means, survey, episodes, alpha)
+    values = claim_values(means, survey, episodes)
     fig_switch = plot_switch_curves(switch)
-    shapes = {
-        "HM.r2": _sheet(survey, "HM.r2"),
-        "SOM.distance": _sheet(survey, "SOM.distance"),
-    }
+    shapes = {site: _sheet(survey, site) for site in ("HM.r2", "HM.both", "SOM.distance")}
     fig_survey = plot_survey_maps(survey[survey["seed"] == first_seed], shapes, dose="dose_rel")
     fig_paths = plot_closed_loop_paths(paths[paths["seed"] == first_seed])
     body = "\n\n".join(
@@ -483,7 +438,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
                 "probe_switch_survey",
                 fig_survey,
                 f"Single-unit stimulation of the resting network (seed {first_seed}): the "
-                "smallest dose at which each unit alone changes the action",
+                "smallest dose at which each unit alone changes the action (HM: current at "
+                "step 2 and at both steps; SOM: switch margins)",
             ),
             report.table("probe_switch_survey", survey_table),
             report.figure(
@@ -498,7 +454,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     )
     report.section(NAME, TITLE, body)
     return {
-        f"claims_{NAME}": claim_rows,
+        f"claim_values_{NAME}": registry.section_values(NAME, values),
         "probe_switch_top_dose": table.to_dict(orient="records"),
         "probe_switch_closed_loop": outcome_table.to_dict(orient="records"),
     }

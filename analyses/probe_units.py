@@ -1,12 +1,17 @@
-"""F5 units like recorded neurons: mirror, motor (canonical) and visual units of the HM area.
+"""F5 units like recorded neurons: mirror, canonical, purely motor and visual HM units.
 
-Each HM unit of each seed is tested against the explicit baseline f(0) = 1/65 in
-observation and in execution (the performance pass's step 2, which drives the motor
-output): episodes are trials, a two-sided Wilcoxon signed-rank test per unit and
-condition, Benjamini-Hochberg over all units and both conditions of a seed. Modulated in
-both -> mirror, in execution only -> motor (canonical), in observation only -> visual.
-The primary observation is vision alone (what a watching monkey has); the paper's
-recognition also feeds in the teacher's motor command, which builds overlap into the model.
+Each HM unit of each seed is tested as a physiologist tests a recorded neuron, in its
+effective condition (DESIGN.md section 8): per behaviour x action cell, with the episodes
+of the behaviour as trials, in execution (performance step 2), execution without vision
+(the instruction alone), scene presentation (vision only against the null input), the
+action-specific observation increment (the paper's recognition minus vision only) and the
+observed action without the scene (motor input only); one Benjamini-Hochberg family holds
+every unit x cell x condition of a seed. Mirror units are motor-related and modulated by
+the observation increment; canonical units are motor-related and answer the scene without
+an observation increment; purely motor units answer execution only; visual units answer
+the scene or the observed action but not execution without vision. The previous
+definitions (one test on the median pooled over all behaviours) are reported beside the
+new ones. Seeds are subjects: the claims are tested over them in the claims table.
 """
 
 from __future__ import annotations
@@ -17,27 +22,23 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis import classify as C
+from mirror_analysis.claims import interval
 from mirror_analysis.plots.units import (
     plot_class_map,
     plot_class_proportions,
     plot_congruence,
     plot_overlap,
 )
-from mirror_analysis.statistics import (
-    claim_row,
-    mean_ci,
-    odds_ratio,
-    one_sample_test,
-    summarise,
-)
+from mirror_analysis.statistics import odds_ratio
 
 from .common import Subject
 from .entry import entry_points
-from .probing import PRIMARY_OBSERVATION, probe_config, recording, unit_classes
+from .probing import probe_config, recording, unit_cells, unit_classes
+from .registry import section_values
 from .report import Report
 
 NAME = "probe_units"
-TITLE = "Probing: mirror, motor (canonical) and visual units of the HM area (F5)"
+TITLE = "Probing: mirror, canonical, purely motor and visual units of the HM area (F5)"
 #: Motor receptive field: W_td of the motor row >= this fraction of the row's maximum
 #: (the default of ``classify.motor_receptive_fields``, as used by ``probing.unit_classes``).
 RF_LEVEL = 0.5
@@ -45,9 +46,15 @@ RF_LEVEL = 0.5
 CONGRUENCE_LEVEL = 0.5
 #: Field levels of the localisation sensitivity table (the claim uses RF_LEVEL).
 RF_LEVELS = (0.5, 0.25, 0.1)
-#: Thresholds of the min_effect sensitivity table.
+#: Thresholds of the min_effect sweep.
 THRESHOLDS = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
-SECONDARY = "observation"
+CONDITION_LABELS = {
+    "execution": "execution (step 2)",
+    "execution_dark": "execution without vision",
+    "scene": "scene (vision only vs null)",
+    "observation_increment": "observation increment (obs. - vision only)",
+    "motor_only": "observed action without the scene",
+}
 
 
 # -- per seed ---------------------------------------------------------------------------------
@@ -74,29 +81,45 @@ def localisation_summary(steps: pd.DataFrame, rf_level: float = RF_LEVEL) -> pd.
     return pd.DataFrame(rows)
 
 
+def cell_summary(cells: pd.DataFrame, alpha: float, min_effect: float) -> pd.DataFrame:
+    """Per condition x behaviour x action cell: trials, modulated units and their effects."""
+    hit = (cells["q"] < alpha) & (cells["change"].abs() >= min_effect)
+    frame = cells.assign(hit=hit, abs_change=cells["change"].abs())
+    keys = ["seed", "condition", "behaviour", "action"]
+    g = frame.groupby(keys, sort=False)
+    out = g.agg(n_trials=("n_trials", "first"), n_modulated=("hit", "sum")).reset_index()
+    mod = frame[frame["hit"]].groupby(keys, sort=False)
+    effects = mod.agg(
+        median_change=("change", "median"),
+        median_abs_change=("abs_change", "median"),
+        median_effect=("effect", "median"),
+    ).reset_index()
+    return out.merge(effects, on=keys, how="left")
+
+
 def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
     """Every table of this experiment for one subject (each with a ``seed`` column)."""
     cfg = probe_config(subject)
     rec = recording(subject)
-    classes = unit_classes(subject)  # with the motor field columns (RF level 0.5)
+    cells = unit_cells(subject)
+    classes = unit_classes(subject)  # both definitions, with the motor field columns
+    field = classes[classes["definition"] == "field"]
     congruence = pd.concat(
         [
             C.congruence_counts(
                 rec,
-                classes,
-                observation=obs,
+                field,
                 by=by,
                 level=CONGRUENCE_LEVEL,
                 n_shuffles=cfg.n_shuffles,
-                rng=subject.rng(f"probe-units-congruence-{obs}-{by}"),
+                rng=subject.rng(f"probe-units-congruence-{by}"),
             )
-            for obs in C.OBSERVATIONS
             for by in C.TUNING_LABELS
         ],
         ignore_index=True,
     )
     overlap = (
-        classes.groupby(["seed", "observation", "cls"], sort=True)["overlap"]
+        field.groupby(["seed", "cls"], sort=True)["overlap"]
         .agg(n="size", n_defined="count", mean="mean", median="median")
         .reset_index()
     )
@@ -111,251 +134,195 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
     )
     frames = {
         "probe_classes": classes,
+        "probe_units_cells": cell_summary(cells, cfg.alpha, cfg.min_effect),
         "probe_units_proportions": C.class_proportions(classes),
         "probe_units_transitions": C.class_transitions(classes),
         "probe_units_congruence": congruence,
         "probe_units_overlap": overlap,
         "probe_units_localisation": localisation,
-        "probe_units_rf_enrichment": C.rf_enrichment(classes, "motor"),
-        "probe_units_thresholds": C.threshold_sweep(classes, THRESHOLDS, cfg.alpha),
+        "probe_units_rf_enrichment": C.rf_enrichment(classes, "canonical"),
+        "probe_units_thresholds": C.threshold_sweep(cells, THRESHOLDS, cfg.alpha),
     }
     for frame in frames.values():
         frame["seed"] = subject.seed
     return frames
 
 
-# -- the claims ------------------------------------------------------------------------------
-def claim_mirror_majority(props: pd.DataFrame, observation: str, alpha: float) -> dict[str, Any]:
-    """Claim 1: the mirror fraction among modulated units exceeds one half."""
-    mf = props[(props["cls"] == "mirror") & (props["observation"] == observation)]
-    frac = mf["fraction_modulated"].dropna().to_numpy()
-    label = "vision only" if observation == "vision_only" else "with the teacher's motor input"
-    claim = "most neurons display mirror neuron properties (sec. 3)"
-    if observation != PRIMARY_OBSERVATION:
-        claim += " [secondary: observation with the teacher's motor input]"
-    res = one_sample_test(frac, 0.5, "greater") if len(frac) >= 2 else {}
-    return claim_row(
-        claim,
-        f"one-sided one-sample t-test across {len(frac)} seeds of the mirror "
-        f"fraction among modulated HM units > 0.5 (observation: {label})",
-        statistic=res.get("t", np.nan),
-        p_value=res.get("p_value", np.nan),
-        effect_size=res.get("cohens_d", np.nan),
-        effect_measure="Cohen's d of (fraction - 0.5)",
-        n=len(frac),
-        alpha=alpha,
-        supported=len(frac) > 0 and float(np.mean(frac)) > 0.5,
-        min_n=2,  # units of one seed are not replicates
-    )
-
-
-def claim_localised(loc: pd.DataFrame, alpha: float) -> dict[str, Any]:
-    """Claim 2: recognition/performance differences sit in the active motor unit's field."""
-    g = loc[(loc["action"] == "all") & (loc["rf_level"] == RF_LEVEL)]
-    log_e = np.log2(g["enrichment"].to_numpy(float))
-    claim = (
-        "differences in HM activation during recognition and performance are localised "
-        "at the RF site of the active motor unit (sec. 3)"
-    )
-    res = one_sample_test(log_e, 0.0, "greater") if len(log_e) >= 2 else {"t": np.nan}
-    p = res.get("p_value", np.nan)
-    return claim_row(
-        claim,
-        f"one-sided one-sample t-test across {len(log_e)} seeds of log2 enrichment > 0; "
-        "enrichment = mean share of |r(observation) - r1(execution)| inside the teacher's "
-        "active motor unit's RF / the RF's share of HM units",
-        statistic=res["t"],
-        p_value=p,
-        effect_size=float(2 ** np.mean(log_e)) if len(log_e) else np.nan,
-        effect_measure="enrichment ratio (geometric mean over seeds)",
-        n=len(log_e),
-        alpha=alpha,
-        supported=len(log_e) > 0 and np.mean(log_e) > 0,
-        min_n=2,
-    )
-
-
-def claim_canonical_in_fields(enr: pd.DataFrame, alpha: float) -> dict[str, Any]:
-    """Claim 3: canonical (motor) units are enriched in the union of the motor fields.
-
-    Seeds are the replicates, not units: each seed gives one log odds ratio of canonical vs
-    other modulated units inside vs outside the fields (Haldane-corrected when a cell is
-    empty), tested > 0 across seeds.
-    """
-    g = enr[enr["observation"] == PRIMARY_OBSERVATION].sort_values("seed")
-    tables = g[["a", "b", "c", "d"]].to_numpy(float).reshape(-1, 2, 2)
-    log_or = np.log([odds_ratio(t) for t in tables])
-    res = one_sample_test(log_or, 0.0, "greater") if len(log_or) >= 2 else {}
-    ratio = float(np.exp(np.mean(log_or))) if len(log_or) else float("nan")
-    return claim_row(
-        "the units in the motor units' RFs correspond to the canonical motor "
-        "neurons, which do not have mirror properties (sec. 4)",
-        f"one-sided one-sample t-test across {len(tables)} seeds of the log odds ratio > 0 "
-        "of canonical ('motor') vs other modulated units inside vs outside the union of "
-        "the motor RFs (W_td >= 0.5 max; Haldane-corrected where a cell is empty); per "
-        "seed Fisher's exact test in the table",
-        statistic=res.get("t", np.nan),
-        p_value=res.get("p_value", np.nan),
-        effect_size=ratio,
-        effect_measure="odds ratio (geometric mean over seeds)",
-        n=len(tables),
-        alpha=alpha,
-        supported=ratio > 1,
-        min_n=2,  # a seed's units are not replicates
-    )
+# -- the claims' per-seed values ---------------------------------------------------------------
+def claim_values(
+    props: pd.DataFrame, loc: pd.DataFrame, enr: pd.DataFrame
+) -> list[dict[str, object]]:
+    """One value per seed for each registered claim of this section."""
+    mirror = props[(props["definition"] == "field") & (props["cls"] == "mirror")]
+    loc = loc[(loc["action"] == "all") & (loc["rf_level"] == RF_LEVEL)]
+    tables = enr[["a", "b", "c", "d"]].to_numpy(float).reshape(-1, 2, 2)
+    parts = [
+        pd.DataFrame(
+            {"claim": "most_mirror", "seed": mirror["seed"], "value": mirror["fraction_modulated"]}
+        ),
+        pd.DataFrame(
+            {"claim": "rf_localisation", "seed": loc["seed"], "value": np.log2(loc["enrichment"])}
+        ),
+        pd.DataFrame(
+            {
+                "claim": "rf_canonical",
+                "seed": enr["seed"],
+                "value": np.log([odds_ratio(t) for t in tables]),
+            }
+        ),
+    ]
+    return section_values(NAME, pd.concat(parts, ignore_index=True))
 
 
 # -- section ----------------------------------------------------------------------------------
-def _ci(values: np.ndarray, fmt: str = ".3f") -> str:
-    m, lo, hi = mean_ci(values)
+def _ci(values: np.ndarray, bounds: tuple[float, float] | None = None, fmt: str = ".3f") -> str:
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return "undefined"
+    m, lo, hi = interval(v, bounds)
     return f"{m:{fmt}}" + ("" if np.isnan(lo) else f" ({lo:{fmt}}-{hi:{fmt}})")
+
+
+def proportion_table(props: pd.DataFrame) -> pd.DataFrame:
+    """Mean class fractions over seeds with bounded (logit) 95 % intervals, both
+    denominators, both definitions."""
+    rows = []
+    for definition in C.DEFINITIONS:
+        for cls in C.CLASSES if definition == "field" else C.PREVIOUS_CLASSES:
+            g = props[(props["definition"] == definition) & (props["cls"] == cls)]
+            if g.empty:
+                continue
+            row = {"definition": definition, "cls": cls, "n_seeds": len(g)}
+            for col, name in (("fraction", "of_all"), ("fraction_modulated", "of_modulated")):
+                v = g[col].dropna().to_numpy(float)
+                m, lo, hi = interval(v, (0.0, 1.0)) if v.size else (np.nan,) * 3
+                row.update({name: m, f"{name}_low": lo, f"{name}_high": hi})
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
     classes = frames["probe_classes"]
+    field = classes[classes["definition"] == "field"]
+    cells = frames["probe_units_cells"]
     props = frames["probe_units_proportions"]
     trans = frames["probe_units_transitions"]
     cong = frames["probe_units_congruence"]
     loc = frames["probe_units_localisation"]
     enr = frames["probe_units_rf_enrichment"]
-    thresholds = frames["probe_units_thresholds"]
-    alpha = 0.05
+    sweep = frames["probe_units_thresholds"]
     n_seeds = classes["seed"].nunique()
+    values = claim_values(props, loc, enr)
 
-    claims = [
-        claim_mirror_majority(props, PRIMARY_OBSERVATION, alpha),
-        claim_mirror_majority(props, SECONDARY, alpha),
-        claim_localised(loc, alpha),
-        claim_canonical_in_fields(enr, alpha),
-    ]
-
-    # class proportions with and without the teacher's motor input
-    summary = summarise(props, "fraction", ["observation", "cls"])
-    summary = summary.sort_values(
-        ["observation", "cls"],
-        key=lambda col: col.map({k: i for i, k in enumerate((*C.OBSERVATIONS, *C.CLASSES))}),
-    ).reset_index(drop=True)
-    mirror = props[props["cls"] == "mirror"].pivot(
-        index="seed", columns="observation", values="fraction_modulated"
+    table = proportion_table(props)
+    moved = (
+        trans.groupby(["before", "after"], sort=False)["n"].mean().unstack("after")[list(C.CLASSES)]
     )
-    delta = (mirror[SECONDARY] - mirror[PRIMARY_OBSERVATION]).to_numpy()
-    moved = trans[(trans["before"] == "motor") & (trans["after"] == "mirror")].set_index("seed")
-    motor_before = trans[trans["before"] == "motor"].groupby("seed")["n"].sum().reindex(moved.index)
-    moved_n = moved["n"].to_numpy(float)
-    moved_frac = moved_n / np.maximum(motor_before.to_numpy(float), 1)
-    built_in = pd.DataFrame(
-        {
-            "seed": mirror.index,
-            "mirror_fraction_vision_only": mirror[PRIMARY_OBSERVATION].to_numpy(),
-            "mirror_fraction_with_motor": mirror[SECONDARY].to_numpy(),
-            "delta": delta,
-            "motor_to_mirror": moved_n.astype(int),
-            "motor_to_mirror_fraction": moved_frac,
-        }
-    )
-
-    # congruence (primary observation, by action and by behaviour)
-    cg = cong.groupby(["observation", "by", "category"], sort=False)
-    cong_table = cg.agg(
-        count=("count", "mean"),
-        chance=("chance_mean", "mean"),
-        fraction=("fraction", "mean"),
-        p_max=("p_value", "max"),
-    ).reset_index()
-    strict = cong[
-        (cong["observation"] == PRIMARY_OBSERVATION)
-        & (cong["by"] == "action")
-        & (cong["category"] == "strictly")
-    ]
-
-    # overlap index
-    ov = classes.groupby(["observation", "cls"], sort=False)["overlap"]
-    ov_table = ov.agg(n_defined="count", median="median", mean="mean").reset_index()
-    med = classes[classes["observation"] == PRIMARY_OBSERVATION].groupby("cls")["overlap"].median()
-
-    loc_all = loc[(loc["action"] == "all") & (loc["rf_level"] == RF_LEVEL)]
-    loc_wide = loc[loc["action"] == "all"].groupby("rf_level")["share"].mean()
-    enr_p = enr[enr["observation"] == PRIMARY_OBSERVATION]
-    sweep = (
-        thresholds[thresholds["observation"] == PRIMARY_OBSERVATION]
-        .groupby("min_effect")[["n_modulated", "mirror_fraction"]]
+    moved = moved.reindex(C.PREVIOUS_CLASSES).reset_index()
+    cell_table = (
+        cells.groupby(["condition", "behaviour", "action"], sort=False)[
+            ["n_trials", "n_modulated", "median_abs_change", "median_effect"]
+        ]
         .mean()
         .reset_index()
     )
+    cell_table["condition"] = cell_table["condition"].map(CONDITION_LABELS)
+    sweep_table = (
+        sweep.groupby(["min_effect", "cls"], sort=False)[["fraction", "fraction_modulated"]]
+        .mean()
+        .reset_index()
+        .pivot(index="min_effect", columns="cls", values="fraction")[list(C.CLASSES)]
+        .reset_index()
+    )
+    sweep_mirror = (
+        sweep[sweep["cls"] == "mirror"].groupby("min_effect")["fraction_modulated"].mean()
+    )
+    cong_table = (
+        cong.assign(null_fraction=cong["null_mean"] / cong["n_units"].where(cong["n_units"] > 0))
+        .groupby(["by", "states", "category"], sort=False)
+        .agg(
+            fraction=("fraction", "mean"),
+            null_fraction=("null_fraction", "mean"),
+            seeds_above_null=("p_greater", lambda p: int((p < 0.05).sum())),
+            n_seeds=("p_greater", "size"),
+        )
+        .reset_index()
+    )
+    ov_table = field.groupby("cls", sort=False)["overlap"].agg(
+        n_defined="count", median="median", mean="mean"
+    )
+    ov_table = ov_table.reset_index()
 
     # interpretation, computed
-    c1, _, c2, c3 = claims
-    mf_v, mf_o = mirror[PRIMARY_OBSERVATION].to_numpy(), mirror[SECONDARY].to_numpy()
+    mirror = props[(props["definition"] == "field") & (props["cls"] == "mirror")]
+    old_mirror = props[(props["definition"] == "previous") & (props["cls"] == "mirror")]
+    canon = props[(props["definition"] == "field") & (props["cls"] == "canonical")]
+    rate = (0.0, 1.0)
     text1 = (
-        f"Without the motor input, {_ci(mf_v)} of the modulated HM units are mirror units "
-        f"(mean over {n_seeds} seed(s), 95 % t interval), so the claim that most units are "
-        f"mirror-like {'holds' if c1['result'] == 'pass' else 'is not supported'} "
-        f"(p = {c1['p_value']:.2g}). Feeding in the teacher's motor command, as the paper's "
-        f"recognition does, raises the mirror fraction to {_ci(mf_o)} (change "
-        f"{_ci(delta, '+.3f')}): on average {np.mean(moved_n):.0f} units "
-        f"({100 * np.mean(moved_frac):.0f} % of the motor-only units) turn from 'motor' to "
-        "'mirror', which is overlap the model's recognition builds in by construction."
+        f"Under the field's definitions, {_ci(mirror['fraction_modulated'], rate)} of the "
+        f"modulated HM units are mirror units and {_ci(mirror['fraction'], rate)} of all "
+        f"units (mean over {n_seeds} seed(s), logit-scale 95 % intervals); canonical units "
+        f"are {_ci(canon['fraction_modulated'], rate)} of the modulated units. The previous "
+        f"pooled definitions gave a mirror share of {_ci(old_mirror['fraction_modulated'], rate)} "
+        "of the modulated units. The claim that most units are mirror units is tested over "
+        "seeds in the claims table. Across the min-effect sweep "
+        f"({min(THRESHOLDS):g} to {max(THRESHOLDS):g}) the mirror share of the modulated "
+        f"units ranges from {sweep_mirror.min():.2f} to {sweep_mirror.max():.2f}."
     )
-    lowest = min(RF_LEVELS)
-    rf_is_canonical = float(enr_p["frac_rf_is_cls"].mean())
-    canonical_in_rf = float(enr_p["frac_cls_in_rf"].mean())
+    loc_all = loc[(loc["action"] == "all") & (loc["rf_level"] == RF_LEVEL)]
+    log_or = np.log(
+        [odds_ratio(t) for t in enr[["a", "b", "c", "d"]].to_numpy(float).reshape(-1, 2, 2)]
+    )
     text2 = (
-        f"The recognition-performance difference is "
-        f"{'localised' if c2['result'] == 'pass' else 'not localised'} at the active motor "
-        f"unit's RF: {100 * loc_all['share'].mean():.0f} % of |r - r1| falls inside it, "
-        f"while it holds {100 * loc_all['expected'].mean():.1f} % of the units (enrichment "
-        f"{c2['effect_size']:.1f}x, p = {c2['p_value']:.2g}); widening the RF to "
-        f"{lowest:g} of the maximal weight raises the share to "
-        f"{100 * loc_wide.get(lowest, np.nan):.0f} %, and only "
-        f"{100 * loc_all['other_share'].mean():.1f} % falls in the other motor units' RFs. "
-        f"Of the modulated units inside the motor RFs, {100 * rf_is_canonical:.0f} % are "
-        f"canonical ('motor') units (odds ratio {c3['effect_size']:.3g}, "
-        f"p = {c3['p_value']:.2g}, {c3['result']})"
-        + (", as the paper says" if rf_is_canonical > 0.5 and c3["result"] == "pass" else "")
-        + (
-            f"; but the canonical class is wider than the RFs: only "
-            f"{100 * canonical_in_rf:.0f} % of canonical units lie inside one."
-            if canonical_in_rf < 0.5
-            else f"; {100 * canonical_in_rf:.0f} % of canonical units lie inside one."
-        )
+        f"The recognition-performance difference |r(observation) - r1(execution)| puts "
+        f"{_ci(loc_all['share'], rate)} of its mass inside the active motor unit's field, "
+        f"which holds {100 * loc_all['expected'].mean():.1f} % of the units (log2 "
+        f"enrichment {_ci(np.log2(loc_all['enrichment']), None, '.2f')}). Canonical units "
+        f"are enriched in the union of the motor fields with a log odds ratio of "
+        f"{_ci(log_or, None, '.2f')}: a consistency check, since the fields are the units "
+        "that drive execution by construction."
     )
-    strict_frac = strict["fraction"].mean() if len(strict) else np.nan
-    strict_chance = (strict["chance_mean"] / strict["n_units"]).mean() if len(strict) else np.nan
+    strict = cong[(cong["by"] == "action") & (cong["category"] == "strictly")]
     text3 = (
-        f"{100 * strict_frac:.0f} % of the mirror units are strictly congruent over actions "
-        f"against {100 * strict_chance:.0f} % expected by chance"
-        + (
-            " (above chance in every seed)"
-            if len(strict) and (strict["p_greater"] < alpha).all()
-            else ""
+        "Congruence is measured against a state-matched null (observation labels permuted "
+        f"within {C.STATE_BINS} x {C.STATE_BINS} x {C.STATE_BINS} quantile bins of x, y, "
+        "phi), since the teacher's action is a function of the state: "
+        + ", ".join(
+            f"{states} states: {_ci(g['fraction'], rate)} strictly congruent over actions "
+            f"against {np.nanmean(g['null_mean'] / g['n_units'].where(g['n_units'] > 0)):.2f} "
+            f"in the null (above it in {int((g['p_greater'] < 0.05).sum())} of {len(g)} seeds)"
+            for states, g in strict.groupby("states", sort=False)
         )
-        + f". The overlap index is high for mirror units (median "
-        f"{med.get('mirror', np.nan):.2f}) and lower for motor units "
-        f"({med.get('motor', np.nan):.2f}). Modulation is facilitation only: the sheet's "
-        "weights and inputs are non-negative, and suppression below f(0) = 1/65 can never "
-        "reach the min_effect threshold."
+        + ". Modulation is facilitation only where the sheet's weights and inputs are "
+        "non-negative: suppression below f(0) = 1/65 is bounded by it."
     )
 
-    claims_frame = pd.DataFrame(claims)
     body = "\n\n".join(
         [
-            __doc__.split("\n\n", 1)[1].strip(),
+            (__doc__ or "").split("\n\n", 1)[1].strip(),
             report.figure(
                 "probe_units_map",
                 plot_class_map(classes),
-                "Unit classes on the HM sheet per seed, without (top) and with (bottom) the "
-                "teacher's motor input; motor RFs outlined",
+                "Unit classes on the HM sheet per seed, the field's definitions (top) and "
+                "the previous pooled ones (bottom); motor RFs outlined",
             ),
             report.figure(
                 "probe_units_proportions",
                 plot_class_proportions(props),
-                "Class proportions with and without the teacher's motor input (bars: mean "
-                "over seeds; dots: seeds)",
+                "Class proportions of all units under both definitions (bars: mean over "
+                "seeds; dots: seeds)",
             ),
-            report.table("probe_units_proportions", summary),
-            report.table("probe_units_motor_input", built_in),
+            report.table("probe_units_proportions", table),
             text1,
-            report.table("probe_units_claims", claims_frame),
+            "How units classed by the previous definitions are classed now (mean count "
+            "over seeds; rows: previous class, columns: field class):",
+            report.table("probe_units_transitions", moved, digits=1),
+            "Modulated units and their effect sizes per behaviour x action cell (means over "
+            "seeds; effect: rank-biserial correlation of the episode-mean changes):",
+            report.table("probe_units_cells", cell_table),
+            "Class fractions of all units over the min-effect sweep (field's definitions):",
+            report.table("probe_units_thresholds", sweep_table),
             report.table(
                 "probe_units_localisation",
                 loc.groupby(["rf_level", "action"], sort=False)[
@@ -370,38 +337,28 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
                 "probe_units_congruence",
                 plot_congruence(cong),
                 "Congruence of mirror units over actions and behaviours against the "
-                "label-shuffle chance level (diamonds: mean and 95 % range)",
+                "state-matched null (diamonds: null mean and 95 % range)",
             ),
             report.table("probe_units_congruence", cong_table),
+            text3,
             report.figure(
                 "probe_units_overlap",
-                plot_overlap(classes),
+                plot_overlap(field),
                 "Overlap index (correlation over steps of observation r and execution r2) "
                 "per unit, by class",
             ),
             report.table("probe_units_overlap", ov_table),
-            text3,
-            report.table("probe_units_thresholds", sweep),
-            f"Sensitivity to the effect threshold: for min_effect from "
-            f"{sweep['min_effect'].min():g} to {sweep['min_effect'].max():g} the mirror "
-            f"fraction (vision only, mean over seeds) ranges from "
-            f"{sweep['mirror_fraction'].min():.2f} to {sweep['mirror_fraction'].max():.2f}"
-            + (
-                ", above one half throughout."
-                if sweep["mirror_fraction"].min() > 0.5
-                else "; below one half for some thresholds."
-            ),
         ]
     )
     report.section(NAME, TITLE, body)
     return {
-        "claims_probe_units": claims,
+        f"claim_values_{NAME}": values,
         "probe_units": {
-            "mirror_fraction_vision_only": mean_ci(mf_v),
-            "mirror_fraction_with_motor": mean_ci(mf_o),
-            "motor_to_mirror_mean": float(np.mean(moved_n)),
+            "mirror_fraction_of_modulated": interval(
+                mirror["fraction_modulated"].dropna().to_numpy(float), rate
+            ),
             "localised_share": float(loc_all["share"].mean()),
-            "strictly_congruent_fraction": float(strict_frac),
+            "strictly_congruent_fraction": float(strict["fraction"].mean()),
         },
     }
 

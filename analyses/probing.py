@@ -22,10 +22,6 @@ from mirror_analysis.probes import CONDITIONS, Recording, record
 
 from .common import Entry, Subject, cached_frame, cached_frames
 
-#: The HM classification used to pick units for stimulation and lesions: observation
-#: without the teacher's motor input (what a watching monkey has).
-PRIMARY_OBSERVATION = "vision_only"
-
 
 @dataclass(frozen=True)
 class ProbeConfig:
@@ -171,28 +167,38 @@ def recording(subject: Subject) -> Recording:
     return subject.memo["recording"]
 
 
+def unit_cells(subject: Subject) -> pd.DataFrame:
+    """Every HM unit tested in every behaviour x action cell of every condition."""
+    from mirror_analysis.classify import cell_modulation
+
+    return cached(subject, "probe-cells", lambda: cell_modulation(recording(subject)))
+
+
 def unit_classes(subject: Subject) -> pd.DataFrame:
-    """The HM units' classes (mirror / motor / visual / unmodulated), both observations."""
-    from mirror_analysis.classify import classify_units, motor_receptive_fields
+    """The HM units' classes under the field's definitions (``definition == 'field'``:
+    mirror / canonical / purely_motor / visual / unmodulated) and, for comparison, under
+    the previous pooled ones (``'previous'``), with the motor field columns."""
+    from mirror_analysis.classify import classify_pooled, classify_units, motor_receptive_fields
 
     cfg = probe_config(subject)
 
     def compute() -> pd.DataFrame:
         rec = recording(subject)
         rf = motor_receptive_fields(subject.network)
-        parts = [
-            classify_units(
-                rec, observation=obs, alpha=cfg.alpha, min_effect=cfg.min_effect, motor_rf=rf
-            )
-            for obs in ("vision_only", "observation")
-        ]
-        return pd.concat(parts, ignore_index=True)
+        kw = {"alpha": cfg.alpha, "min_effect": cfg.min_effect, "motor_rf": rf}
+        field = classify_units(rec, cells=unit_cells(subject), **kw)
+        previous = classify_pooled(rec, **kw)
+        return pd.concat([field, previous], ignore_index=True)
 
     return cached(subject, "probe-classes", compute)
 
 
-def class_units(subject: Subject, cls: str, observation: str = PRIMARY_OBSERVATION) -> np.ndarray:
-    """Flat indices of the subject's HM units of class ``cls``."""
+def class_units(subject: Subject, cls: str) -> np.ndarray:
+    """Flat indices of the subject's HM units of class ``cls`` (the field's definitions)."""
+    from mirror_analysis.classify import CLASSES
+
+    if cls not in CLASSES:
+        raise ValueError(f"unknown unit class {cls!r}; expected one of {CLASSES}")
     classes = unit_classes(subject)
-    rows = classes[(classes["observation"] == observation) & (classes["cls"] == cls)]
+    rows = classes[(classes["definition"] == "field") & (classes["cls"] == cls)]
     return np.sort(rows["unit"].to_numpy(np.int64))

@@ -14,10 +14,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from mirror_analysis.claims import interval
 from mirror_analysis.encoding import WORDS
 from mirror_analysis.experiments import format_table1, table1_counts, table1_protocol
 from mirror_analysis.plots import plot_table1
-from mirror_analysis.statistics import summarise
+from mirror_analysis.statistics import SUMMARY_COLUMNS, summarise
 from sim_bullet.placements import COLUMNS, PLACEMENTS, place
 
 from .common import Subject, cached_frame
@@ -29,6 +30,51 @@ TITLE = "Performance: Table 1"
 #: The primary reading of the paper's placements: the authors' own placement routine, with
 #: the only values they published (docs/reproduce.md, "Table 1: the readings").
 PRIMARY = "authors_box"
+
+
+def summarise_over_seeds(
+    data: pd.DataFrame,
+    value: str,
+    by: list[str],
+    bounds: tuple[float, float] | None = None,
+) -> pd.DataFrame:
+    """The report's interval over seeds of a per-seed ``value``, per group of ``by``.
+
+    One value per seed and group (the mean of a seed's rows; NaN values are dropped, a
+    group without any value gets NaN). Unbounded quantities (e.g. Table 1's errors per
+    1000 steps) get the Student-t interval of
+    :func:`mirror_analysis.statistics.summarise`; a quantity in a bounded range (a rate,
+    share or fraction: ``bounds=(0, 1)``) the Student-t interval on the logit scale of
+    :func:`mirror_analysis.claims.interval`, which stays inside the range.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``by + [mean, ci_low, ci_high, sd, n]`` (``n`` seeds), groups in sorted order.
+    """
+    need = ["seed", value, *by]
+    missing = [c for c in need if c not in data.columns]
+    if missing:
+        raise ValueError(f"data lacks columns {missing}; expected {need}")
+    per_seed = data.groupby([*by, "seed"], sort=True, dropna=False)[value].mean().reset_index()
+    per_seed = per_seed[np.isfinite(per_seed[value].to_numpy(np.float64))]
+    if bounds is None and not per_seed.empty:
+        out = summarise(per_seed, value, by)
+    else:
+        rows = []
+        groups = per_seed.groupby(by, sort=True) if by else [((), per_seed)]
+        for key, group in groups:
+            key = key if isinstance(key, tuple) else (key,)
+            x = group[value].to_numpy(np.float64)
+            mean, low, high = interval(x, bounds)
+            sd = float(x.std(ddof=1)) if x.size > 1 else float("nan")
+            rows.append((*key, mean, low, high, sd, int(x.size)))
+        out = pd.DataFrame(rows, columns=[*by, *SUMMARY_COLUMNS])
+    everything = data[by].drop_duplicates() if by else None
+    if everything is not None and len(everything) > len(out):
+        out = everything.merge(out, on=by, how="left").sort_values(by).reset_index(drop=True)
+        out["n"] = out["n"].fillna(0).astype(int)
+    return out
 
 
 def teacher_visits(subject: Subject) -> pd.DataFrame:
@@ -94,7 +140,7 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
     steps = frames["table1_steps"]
     counts = table1_counts(steps, by=["seed"])
-    summary = summarise(counts, "errors", ["behaviour"])
+    summary = summarise_over_seeds(counts, "errors", ["behaviour"])
     mean = summary.set_index("behaviour")["mean"]
     n_steps = int(steps.groupby(["seed", "behaviour"]).size().iloc[0])
     units = [c for c in counts.columns if c.startswith(("minus_", "plus_"))]

@@ -191,15 +191,31 @@ class HMArea:
     def _z(self, z: object, name: str = "z") -> np.ndarray:
         return as_float_array(z, name, shape=(self.n_inputs,)).astype(self.dtype)
 
-    def infer(self, z: np.ndarray) -> np.ndarray:
-        """Recognition: r = f(W_bu z) for one input ``(n_inputs,)`` or a batch ``(n, n_inputs)``."""
+    def inverse_transfer(self, r: np.ndarray) -> np.ndarray:
+        """The net input that ``f`` maps to ``r``: ``f^-1(r) = log(n r / (1 - r)) / beta``.
+
+        ``r`` outside ``f``'s open range ``(0, 1)`` is first clipped to ``[1e-6, 1 - 1e-6]``
+        (``f`` reaches neither 0 nor 1 at a finite net input). Used to inject current into
+        the step-2 activation, which the paper sets to the SOM winner's HM weights rather
+        than computing it from a net input (:mod:`mirror_analysis.perturb`).
+        """
+        c = self.config
+        r = np.clip(np.asarray(r, dtype=np.float64), 1e-6, 1.0 - 1e-6)
+        return (np.log(c.n_sparse * r / (1.0 - r)) / c.beta).astype(self.dtype)
+
+    def net_input(self, z: np.ndarray) -> np.ndarray:
+        """The bottom-up net input ``W_bu z`` for ``(n_inputs,)`` or ``(n, n_inputs)``."""
         self.check_weights()
         z = as_float_array(z, "z")
         if z.shape[-1] != self.n_inputs or z.ndim > 2:
             raise ValueError(
                 f"z must have shape ({self.n_inputs},) or (n, {self.n_inputs}), got {z.shape}"
             )
-        return self.transfer(z.astype(self.dtype) @ self.W_bu.T)
+        return z.astype(self.dtype) @ self.W_bu.T
+
+    def infer(self, z: np.ndarray) -> np.ndarray:
+        """Recognition: r = f(W_bu z) for one input ``(n_inputs,)`` or a batch ``(n, n_inputs)``."""
+        return self.transfer(self.net_input(z))
 
     def reconstruct(self, r: np.ndarray) -> np.ndarray:
         """Generation: z~ = W_td r (linear), for ``(n_hidden,)`` or ``(n, n_hidden)``."""

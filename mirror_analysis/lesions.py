@@ -1,4 +1,4 @@
-"""Lesions of the HM area: ablation curves and class lesions (after Morcos et al. 2018).
+"""Lesions of the HM area: ablation curves, double dissociations, per-field lesions.
 
 A lesion silences HM units at every HM site (recognition, performance steps 1 and 2;
 :func:`mirror_analysis.perturb.lesion`); the weights are never changed. Every lesion is
@@ -12,11 +12,24 @@ measured by the two tests of the paper, each in one batched call:
 *Ablation curves* (Morcos, Barrett, Rabinowitz & Botvinick 2018) lesion growing fractions of
 the HM area in a given *order* (a permutation of the units): random orders give the null
 band, targeted orders (e.g. by output-potent weight, :func:`output_potency`, or by class
-selectivity, :func:`selectivity_index`) test whether some units matter more. *Class
-lesions* silence every unit of a set (e.g. a class of :mod:`mirror_analysis.classify`)
-beside size-matched random sets; *path lesions* (:func:`path_lesions`) restrict a lesion to
-the input (step 1) or the output (step 2) path of performance. The functions take unit
-index arrays, never a classifier.
+selectivity, :func:`selectivity_index`) test whether some units matter more.
+
+*Set lesions* (:func:`set_lesions`) silence every unit of a set beside size-matched random
+sets (and, for two sets of different sizes, random subsets of the larger one to the size of
+the smaller). Each lesion's *deficit* in a test is the share of the way from the intact
+score to chance it lost (:func:`damage`), so the two tests are on one scale, and its
+*dissociation* is the performance deficit minus the recognition deficit
+(:func:`lesion_deficits`): a set whose lesion harms performance only has dissociation 1, one
+that harms recognition only -1. Comparing the dissociation of a set with that of its
+controls (:func:`control_difference`, :func:`matched_difference`) is the class x test
+interaction of a double dissociation (Teuber 1955; Shallice 1988).
+
+*Field lesions* (:func:`field_lesions`) silence one motor unit's receptive field at a time
+and score Table 1 per teacher's action (:func:`action_errors`): the 4 x 4 table of deficits
+(:func:`action_deficits`) is diagonal when each field carries only its own action
+(:func:`action_specificity`). *Path lesions* (:func:`path_lesions`) restrict a lesion to the
+input (step 1) or the output (step 2) path of performance. The functions take unit index
+arrays, never a classifier.
 
 *Chance*: with every HM unit silenced, no input reaches the SOM through the HM area and the
 motor rows of ``W_td r2`` are zero, so both tests answer a constant (:func:`ablated_answers`)
@@ -35,7 +48,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from ._validation import (
     as_float_array,
@@ -46,8 +58,8 @@ from ._validation import (
     check_table,
     integer_array,
 )
-from .encoding import ACTIONS, WORDS, word_distances
-from .experiments import recognition_steps, table1_protocol
+from .encoding import ACTIONS, WORDS, encode_motor, encode_vision, word_distances
+from .experiments import STATE_COLUMNS, recognition_steps, table1_protocol
 from .perturb import Perturbation, Perturbed, lesion
 
 TESTS = ("performance", "recognition")
@@ -55,7 +67,6 @@ TESTS = ("performance", "recognition")
 METRICS = {"performance": "errors_per_1000", "recognition": "accuracy"}
 SCORE_COLUMNS = ("test", "behaviour", "metric", "value", "n")
 CURVE_COLUMNS = ("order", "repeat", "fraction", "n_ablated", *SCORE_COLUMNS)
-ALTERNATIVES = ("greater", "less", "two-sided")
 #: The HM sites of the performance pass.
 PERFORMANCE_HM_SITES = ("HM.r1", "HM.r2")
 #: The two paths of a performance pass through the HM area: step 1 feeds the SOM, step 2
@@ -346,21 +357,98 @@ def _score_frame(frame: pd.DataFrame, by: list[str], test: str) -> pd.DataFrame:
     return out[[*by, *SCORE_COLUMNS]].reset_index(drop=True)
 
 
-class _Scorer:
-    """Scores of lesions of one network on fixed tests, each distinct unit set measured once."""
+def _check_names(frame: pd.DataFrame, column: str, choices: Sequence[str]) -> None:
+    bad = frame[column].isna() | ~frame[column].astype(str).isin(choices)
+    if bad.any():
+        raise ValueError(
+            f"unknown {column} {frame[column][bad].iloc[0]!r} in the data; expected one of "
+            f"{tuple(choices)}"
+        )
+
+
+def _vision(frame: pd.DataFrame, codes: Any) -> np.ndarray:
+    """The vision codes of a table's states (as the protocols of ``experiments`` build them)."""
+    return encode_vision(
+        frame["vision_x"].to_numpy(float),
+        frame["vision_y"].to_numpy(float),
+        frame["vision_phi"].to_numpy(float),
+        codes,
+    )
+
+
+class _Performance:
+    """The Table 1 protocol on fixed states, their codes built once: ``(model) -> steps``
+    (``behaviour, teacher_action, student_action``), one batched ``perform``."""
+
+    def __init__(self, net: Any, states: pd.DataFrame) -> None:
+        check_table(states, ["behaviour", *STATE_COLUMNS, "teacher_action"], "states")
+        _check_names(states, "behaviour", WORDS)
+        _check_names(states, "teacher_action", ACTIONS)
+        self.steps = states[["behaviour", "teacher_action"]].astype(str).reset_index(drop=True)
+        self.words = list(self.steps["behaviour"])
+        self.vision = _vision(states, net.config.codes)
+
+    def __call__(self, model: Any) -> pd.DataFrame:
+        action = model.perform(self.vision, self.words).action
+        return self.steps.assign(student_action=np.asarray(action, dtype=object).astype(str))
+
+
+class _Recognition:
+    """Recognition of fixed demonstration steps, their codes built once: ``(model) ->
+    steps`` (``behaviour, correct``), one batched ``recognise``."""
+
+    def __init__(self, net: Any, demonstrations: pd.DataFrame) -> None:
+        cols = ["behaviour", *STATE_COLUMNS, "action"]
+        check_table(demonstrations, cols, "demonstrations")
+        _check_names(demonstrations, "behaviour", WORDS)
+        _check_names(demonstrations, "action", ACTIONS)
+        self.steps = demonstrations[["behaviour"]].astype(str).reset_index(drop=True)
+        codes = net.config.codes
+        self.vision = _vision(demonstrations, codes)
+        self.motor = encode_motor(list(demonstrations["action"].astype(str)), codes)
+
+    def __call__(self, model: Any) -> pd.DataFrame:
+        word = np.asarray(model.recognise(self.vision, self.motor).word, dtype=object)
+        return self.steps.assign(correct=word.astype(str) == self.steps["behaviour"])
+
+
+class Scorer:
+    """Scores of lesions of one network on fixed tests, each distinct unit set measured once.
+
+    ``Scorer(net, states, demonstrations)(units)`` is :func:`lesion_scores` (``by=()``) of
+    the Table 1 protocol on ``states`` and of recognition of ``demonstrations`` (as
+    :func:`~mirror_analysis.experiments.table1_protocol` and
+    :func:`~mirror_analysis.experiments.recognition_steps` run them) by the network with
+    ``units`` silenced (an empty set: the intact network). The input codes of both tests
+    are built once, so a lesion costs one batched ``perform`` and one batched
+    ``recognise``. Scores measured elsewhere (e.g. from cached steps) can be handed in with
+    :meth:`add`; any callable with the same signature can stand in for a scorer in
+    :func:`set_lesions`.
+    """
 
     def __init__(self, net: Any, states: pd.DataFrame, demonstrations: pd.DataFrame) -> None:
-        self.net, self.states, self.demonstrations = net, states, demonstrations
+        self.net = net
         self.n_units = _n_hidden(net)
         self.memo: dict[bytes, pd.DataFrame] = {}
+        self.performance = _Performance(net, states)
+        self.recognition = _Recognition(net, demonstrations)
 
-    def __call__(self, units: np.ndarray) -> pd.DataFrame:
-        units = np.sort(np.asarray(units, dtype=np.int64))
-        key = units.tobytes()
+    @staticmethod
+    def _key(units: np.ndarray) -> bytes:
+        return np.unique(np.asarray(units, dtype=np.int64)).tobytes()
+
+    def add(self, units: Sequence[int] | np.ndarray, scores: pd.DataFrame) -> None:
+        """Use ``scores`` (``SCORE_COLUMNS``) for the lesion of ``units`` from now on."""
+        units = as_units(units, self.n_units, "units")
+        check_table(scores, SCORE_COLUMNS, "scores")
+        self.memo[self._key(units)] = scores[list(SCORE_COLUMNS)].reset_index(drop=True)
+
+    def __call__(self, units: Sequence[int] | np.ndarray) -> pd.DataFrame:
+        units = as_units(units, self.n_units, "units")
+        key = self._key(units)
         if key not in self.memo:
             model = _model(self.net, units)
-            perf = table1_protocol(model, self.states)
-            rec = recognition_steps(model, self.demonstrations)
+            perf, rec = self.performance(model), self.recognition(model)
             self.memo[key] = lesion_scores(perf, rec, by=())
         return self.memo[key]
 
@@ -409,7 +497,7 @@ def ablation_curves(
     checked = _check_orders(orders, n)
     fr = check_fractions(fractions)
     ks = n_ablated(fr, n)
-    scorer = _Scorer(net, states, demonstrations)
+    scorer = Scorer(net, states, demonstrations)
     rows = []
     for name, perms in checked.items():
         for repeat, perm in enumerate(perms):
@@ -442,7 +530,58 @@ def curve_auc(curves: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=[*keys, "auc"])
 
 
-# -- class lesions -------------------------------------------------------------------------
+# -- set lesions and their controls -----------------------------------------------------------
+#: The kinds of lesion of :func:`set_lesions`.
+KINDS = ("intact", "class", "random", "matched")
+SET_COLUMNS = ("kind", "lesion", "repeat", "n_units", *SCORE_COLUMNS)
+
+
+def draw_lesions(
+    score: Callable[[np.ndarray], pd.DataFrame],
+    draws: Mapping[str, tuple[Sequence[int] | np.ndarray, int]],
+    n_draws: int,
+    rng: np.random.Generator,
+) -> pd.DataFrame:
+    """Lesions of random subsets: for each name, ``n_draws`` sets of ``size`` units drawn
+    uniformly without replacement from its ``pool``.
+
+    Parameters
+    ----------
+    score
+        Unit set -> scores (``SCORE_COLUMNS``), e.g. a :class:`Scorer`.
+    draws
+        Name -> ``(pool, size)``: the units to draw from (indices) and how many.
+    n_draws
+        Sets drawn per name.
+    rng
+        The only source of randomness.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``lesion, repeat, n_units, test, behaviour, metric, value, n``.
+    """
+    n_draws = check_int(n_draws, "n_draws")
+    rng = check_rng(rng)
+    if not isinstance(draws, Mapping) or len(draws) == 0:
+        raise ValueError(
+            f"draws must be a non-empty mapping name -> (pool, size), got {draws!r:.80}"
+        )
+    rows = []
+    for name, (pool, size) in draws.items():
+        pool = np.unique(integer_array(pool, f"pool of {name!r}"))
+        size = check_int(size, f"size of {name!r}", minimum=0)
+        if size > pool.size:
+            raise ValueError(
+                f"size of {name!r} is {size}, more than the {pool.size} units it is drawn from"
+            )
+        for repeat in range(n_draws):
+            units = np.sort(rng.choice(pool, size=size, replace=False))
+            labels = {"lesion": name, "repeat": repeat, "n_units": size}
+            rows.append((labels, score(units)))
+    return _stack(rows, ["lesion", "repeat", "n_units", *SCORE_COLUMNS])
+
+
 def random_lesions(
     net: Any,
     sizes: Mapping[str, int],
@@ -464,17 +603,80 @@ def random_lesions(
     rng = check_rng(rng)
     if not isinstance(sizes, Mapping) or len(sizes) == 0:
         raise ValueError(f"sizes must be a non-empty mapping name -> size, got {sizes!r:.80}")
-    scorer = _Scorer(net, states, demonstrations)
-    rows = []
     for name, size in sizes.items():
-        size = check_int(size, f"size of {name!r}", minimum=0)
-        if size > n:
+        if check_int(size, f"size of {name!r}", minimum=0) > n:
             raise ValueError(f"size of {name!r} is {size}, more than the {n} HM units")
-        for repeat in range(n_repeats):
-            units = rng.choice(n, size=size, replace=False)
-            labels = {"lesion": name, "repeat": repeat, "n_units": size}
-            rows.append((labels, scorer(units)))
-    return _stack(rows, ["lesion", "repeat", "n_units", *SCORE_COLUMNS])
+    scorer = Scorer(net, states, demonstrations)
+    pools = {name: (np.arange(n), size) for name, size in sizes.items()}
+    return draw_lesions(scorer, pools, n_repeats, rng)
+
+
+def set_lesions(
+    score: Callable[[np.ndarray], pd.DataFrame],
+    sets: Mapping[str, Sequence[int] | np.ndarray],
+    n_units: int,
+    *,
+    n_random: int,
+    rng: np.random.Generator,
+    matched: tuple[str, str] | None = None,
+) -> pd.DataFrame:
+    """Lesion every unit of each set, beside size-matched random sets (and size-matched
+    subsets of two sets to be compared).
+
+    Parameters
+    ----------
+    score
+        Unit set -> scores (``SCORE_COLUMNS``): a :class:`Scorer`, or a stand-in.
+    sets
+        Lesion name -> unit indices (or a mask); ``'intact'`` is reserved.
+    n_units
+        Units of the area (the random sets are drawn from ``0 .. n_units - 1``).
+    n_random
+        Random sets per lesion, and subsets per matched pair.
+    rng
+        The only source of randomness.
+    matched
+        Two names of ``sets`` to compare at equal size: when both are non-empty and of
+        different sizes, the larger is also lesioned in ``n_random`` random subsets of the
+        smaller's size (rows of kind ``'matched'``, named after the larger).
+
+    Returns
+    -------
+    pandas.DataFrame
+        :data:`SET_COLUMNS`: ``kind`` ``'intact'`` (``lesion`` 'intact', no units),
+        ``'class'`` (each set whole, repeat 0), ``'random'`` (as many units drawn from the
+        whole area, repeats 0 .. n_random - 1, named after the set they control) and
+        ``'matched'``. An empty set scores as the intact network.
+    """
+    n_units = check_int(n_units, "n_units")
+    checked = _check_sets(sets, n_units, "sets")
+    if "intact" in checked:
+        raise ValueError("'intact' is reserved for the unlesioned network; rename that set")
+    n_random = check_int(n_random, "n_random")
+    rng = check_rng(rng)
+    rows = [
+        (
+            {"kind": "intact", "lesion": "intact", "repeat": 0, "n_units": 0},
+            score(np.array([], dtype=np.int64)),
+        )
+    ]
+    for name, units in checked.items():
+        labels = {"kind": "class", "lesion": name, "repeat": 0, "n_units": int(units.size)}
+        rows.append((labels, score(units)))
+    out = [_stack(rows, SET_COLUMNS)]
+    pools = {name: (np.arange(n_units), int(units.size)) for name, units in checked.items()}
+    out.append(draw_lesions(score, pools, n_random, rng).assign(kind="random"))
+    if matched is not None:
+        if len(matched) != 2 or any(m not in checked for m in matched) or matched[0] == matched[1]:
+            raise ValueError(
+                f"matched must name two different sets of {list(checked)}, got {matched!r}"
+            )
+        a, b = (checked[m] for m in matched)
+        if a.size and b.size and a.size != b.size:
+            big, small = (matched[0], b.size) if a.size > b.size else (matched[1], a.size)
+            draws = {big: (checked[big], int(small))}
+            out.append(draw_lesions(score, draws, n_random, rng).assign(kind="matched"))
+    return pd.concat([o[list(SET_COLUMNS)] for o in out], ignore_index=True)
 
 
 def class_lesions(
@@ -485,30 +687,12 @@ def class_lesions(
     *,
     n_random: int,
     rng: np.random.Generator,
+    matched: tuple[str, str] | None = None,
 ) -> pd.DataFrame:
-    """Lesion every unit of each class, beside ``n_random`` size-matched random sets.
-
-    Returns
-    -------
-    pandas.DataFrame
-        ``kind, lesion, repeat, n_units, test, behaviour, metric, value, n`` with ``kind``
-        ``'intact'`` (``lesion`` 'intact', no units), ``'class'`` (repeat 0) and
-        ``'random'`` (the control of ``lesion``, repeats 0 .. n_random - 1). An empty class
-        scores as the intact network.
-    """
+    """:func:`set_lesions` of a network on the given tests (one :class:`Scorer`)."""
     n = _n_hidden(net)
-    sets = _check_sets(classes, n, "classes")
-    if "intact" in sets:
-        raise ValueError("'intact' is reserved for the unlesioned network; rename that class")
-    perf, rec = lesion_steps(net, {"intact": [], **sets}, states, demonstrations)
-    scores = lesion_scores(perf, rec, by=["lesion", "n_units"])
-    scores.insert(0, "kind", np.where(scores["lesion"] == "intact", "intact", "class"))
-    scores.insert(2, "repeat", 0)
-    sizes = {name: int(units.size) for name, units in sets.items()}
-    random = random_lesions(net, sizes, n_random, states, demonstrations, rng)
-    random.insert(0, "kind", "random")
-    columns = ["kind", "lesion", "repeat", "n_units", *SCORE_COLUMNS]
-    return pd.concat([scores[columns], random[columns]], ignore_index=True)
+    scorer = Scorer(net, states, demonstrations)
+    return set_lesions(scorer, classes, n, n_random=n_random, rng=rng, matched=matched)
 
 
 def path_lesions(
@@ -556,6 +740,7 @@ def path_lesions(
     for name, sites in paths.items():
         for site in sites:
             check_choice(site, f"site of path {name!r}", PERFORMANCE_HM_SITES)
+    perform = _Performance(net, states)
     rows = []
     for name, units in sets.items():
         if units.size == 0:
@@ -567,8 +752,8 @@ def path_lesions(
         for kind, repeat, chosen in draws:
             for path, sites in paths.items():
                 model = Perturbed(net, [Perturbation(s, chosen, "silence") for s in sites])
-                perf = table1_protocol(model, states)
-                wrong = perf["teacher_action"].astype(str) != perf["student_action"].astype(str)
+                perf = perform(model)
+                wrong = perf["teacher_action"] != perf["student_action"]
                 scores = _score_frame(perf.assign(_v=1000.0 * wrong), [], "performance")
                 labels = {
                     "kind": kind,
@@ -631,58 +816,7 @@ def chance_levels(
     return out
 
 
-# -- statistics of a paired lesion comparison -------------------------------------------------
-def paired_test(
-    x: Sequence[float] | np.ndarray,
-    y: Sequence[float] | np.ndarray,
-    alternative: str = "greater",
-) -> dict[str, float]:
-    """Paired t-test of ``x - y`` across subjects (seeds) with Cohen's d_z.
-
-    Parameters
-    ----------
-    x, y
-        One value per seed each, paired by position (e.g. errors after a class lesion and
-        after size-matched random lesions of the same seed).
-    alternative
-        ``'greater'`` (mean ``x - y`` > 0), ``'less'`` or ``'two-sided'``.
-
-    Returns
-    -------
-    dict
-        ``statistic`` (t), ``p_value``, ``effect_size`` (d_z = mean / sd of the differences),
-        ``mean_difference`` and ``n``. With no spread in the differences t and d_z are
-        ``+-inf`` (or NaN if every difference is 0) and p is 0 or 1 by the sign.
-    """
-    a = as_float_array(x, "x")
-    b = as_float_array(y, "y", shape=a.shape)
-    check_choice(alternative, "alternative", ALTERNATIVES)
-    if a.ndim != 1 or a.size < 2:
-        raise ValueError(f"a paired test needs at least two pairs, got {a.size}")
-    d = a - b
-    mean, sd = float(d.mean()), float(d.std(ddof=1))
-    if sd == 0.0:
-        sign = np.sign(mean)
-        t = float(sign * np.inf) if mean != 0 else float("nan")
-        in_direction = {"greater": mean > 0, "less": mean < 0, "two-sided": mean != 0}
-        p = 0.0 if in_direction[alternative] else 1.0
-        return {
-            "statistic": t,
-            "p_value": p,
-            "effect_size": t,
-            "mean_difference": mean,
-            "n": int(a.size),
-        }
-    res = stats.ttest_rel(a, b, alternative=alternative)
-    return {
-        "statistic": float(res.statistic),
-        "p_value": float(res.pvalue),
-        "effect_size": mean / sd,
-        "mean_difference": mean,
-        "n": int(a.size),
-    }
-
-
+# -- deficits and dissociations ---------------------------------------------------------
 def damage(
     value: np.ndarray | float, intact: np.ndarray | float, chance: np.ndarray | float
 ) -> np.ndarray:
@@ -692,3 +826,266 @@ def damage(
     v, i, c = (np.asarray(a, dtype=np.float64) for a in (value, intact, chance))
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(c != i, (v - i) / np.where(c != i, c - i, 1.0), np.nan)
+
+
+#: The columns :func:`lesion_deficits` adds: each test's deficit and their difference.
+DEFICIT_COLUMNS = ("performance_deficit", "recognition_deficit", "dissociation")
+
+
+def _keyed(frame: pd.DataFrame, by: list[str]) -> tuple[pd.DataFrame, list[str]]:
+    """``frame`` and grouping keys, with a constant key ``_g`` when ``by`` is empty."""
+    return (frame, by) if by else (frame.assign(_g=0), ["_g"])
+
+
+def lesion_deficits(
+    lesions: pd.DataFrame, chance: pd.DataFrame, by: Sequence[str] = ()
+) -> pd.DataFrame:
+    """Each lesion's deficit in both tests on one scale, and its dissociation.
+
+    The deficit in a test is :func:`damage` of the score over all steps (behaviour
+    ``'all'``): the share of the way from the intact score to chance lost, 0 intact, 1 at
+    chance (above 1: worse than a constant answer; negative: better than intact). The
+    *dissociation* is the performance deficit minus the recognition deficit: +1 for a lesion
+    that harms performance only, as far as chance; -1 for one that harms recognition only.
+
+    Parameters
+    ----------
+    lesions
+        :func:`set_lesions` output (``kind, lesion, repeat, n_units, test, behaviour,
+        value``, plus ``by``), with one ``'intact'`` row per test and ``by`` group.
+    chance
+        :func:`chance_levels` output (``test, behaviour, value`` plus ``by``).
+    by
+        Grouping columns of both tables (e.g. ``['seed']``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per lesion but the intact one: ``by + [kind, lesion, repeat, n_units,
+        performance, recognition, performance_deficit, recognition_deficit,
+        dissociation]`` (``performance``, ``recognition``: the raw scores). NaN where the
+        intact network already scores at chance.
+    """
+    by = list(by)
+    need = ["kind", "lesion", "repeat", "n_units", "test", "behaviour", "value"]
+    check_table(lesions, [*by, *need], "lesions")
+    check_table(chance, [*by, "test", "behaviour", "value"], "chance")
+    (rows, keys), (ch, _) = _keyed(lesions, by), _keyed(chance, by)
+    ids = [*keys, "kind", "lesion", "repeat", "n_units"]
+    rows = rows[rows["behaviour"] == "all"]
+    wide = rows.groupby([*ids, "test"], sort=False)["value"].first().unstack("test")
+    missing = [t for t in TESTS if t not in wide.columns]
+    if missing:
+        raise ValueError(f"lesions lacks scores of the tests {missing}")
+    wide = wide[list(TESTS)].reset_index().rename_axis(columns=None)
+    intact = wide[wide["kind"] == "intact"]
+    if len(intact) == 0:
+        raise ValueError("lesions has no 'intact' rows: the deficits are measured from them")
+    if intact.duplicated(keys).any():
+        raise ValueError(f"lesions has more than one 'intact' row per group of {by}")
+    ch = ch[ch["behaviour"] == "all"].groupby([*keys, "test"])["value"].first().unstack("test")
+    ch = ch.reindex(columns=list(TESTS)).reset_index().rename_axis(columns=None)
+    out = wide[wide["kind"] != "intact"].merge(
+        intact[[*keys, *TESTS]], on=keys, how="left", suffixes=("", "_intact")
+    )
+    out = out.merge(ch, on=keys, how="left", suffixes=("", "_chance"))
+    for t in TESTS:
+        out[f"{t}_deficit"] = damage(out[t], out[f"{t}_intact"], out[f"{t}_chance"])
+    out["dissociation"] = out["performance_deficit"] - out["recognition_deficit"]
+    ids = [*by, "kind", "lesion", "repeat", "n_units"]
+    return out[[*ids, *TESTS, *DEFICIT_COLUMNS]].reset_index(drop=True)
+
+
+def _set_values(deficits: pd.DataFrame, by: list[str], measure: str) -> pd.DataFrame:
+    """Per group and set: the mean ``measure`` of its whole lesion (NaN for an empty set), of
+    its random controls and of its matched subsets, as columns ``class, random, matched``."""
+    check_table(deficits, [*by, "kind", "lesion", "n_units", measure], "deficits")
+    frame, keys = _keyed(deficits, by)
+    frame = frame.assign(_v=frame[measure].where(frame["n_units"] > 0))
+    frame = frame[frame["kind"].isin(["class", "random", "matched"])]
+    wide = frame.groupby([*keys, "lesion", "kind"], sort=False)["_v"].mean().unstack("kind")
+    return wide.reindex(columns=["class", "random", "matched"])
+
+
+def _per_group(values: pd.Series, deficits: pd.DataFrame, by: list[str]) -> pd.Series:
+    """``values`` (indexed by the group keys) for every group of ``deficits``, in order."""
+    frame, keys = _keyed(deficits, by)
+    groups = frame[keys].drop_duplicates()
+    index = pd.MultiIndex.from_frame(groups) if len(keys) > 1 else pd.Index(groups[keys[0]])
+    out = values.reindex(index)
+    return out.reset_index(drop=True) if not by else out
+
+
+def _of(wide: pd.DataFrame, lesion: str, kind: str) -> pd.Series:
+    """Column ``kind`` of set ``lesion``, indexed by the group keys (empty if no such set)."""
+    if lesion not in wide.index.get_level_values("lesion"):
+        return pd.Series(dtype=float)
+    return wide.xs(lesion, level="lesion")[kind]
+
+
+def control_difference(
+    deficits: pd.DataFrame,
+    lesion: str,
+    measure: str = "dissociation",
+    by: Sequence[str] = ("seed",),
+) -> pd.Series:
+    """``measure`` of the lesion of the whole set ``lesion`` minus the mean over its
+    size-matched random controls, per ``by`` group (NaN where the set is empty or missing).
+    """
+    by = list(by)
+    wide = _set_values(deficits, by, measure)
+    diff = _of(wide, lesion, "class") - _of(wide, lesion, "random")
+    return _per_group(diff, deficits, by).rename(f"{lesion} - random")
+
+
+def matched_difference(
+    deficits: pd.DataFrame,
+    first: str,
+    second: str,
+    measure: str = "dissociation",
+    by: Sequence[str] = ("seed",),
+) -> pd.Series:
+    """``measure`` of set ``first`` minus that of set ``second`` at equal size, per group.
+
+    The larger of the two sets enters as the mean over its random subsets of the smaller's
+    size (the ``'matched'`` rows of :func:`set_lesions`), the smaller whole; two sets of
+    one size enter whole. NaN where either set is empty or missing.
+    """
+    by = list(by)
+    wide = _set_values(deficits, by, measure)
+
+    def value(name: str) -> pd.Series:
+        whole, sub = _of(wide, name, "class"), _of(wide, name, "matched")
+        if len(whole) == 0:
+            return whole
+        return sub.where(sub.notna() & whole.notna(), whole)
+
+    diff = value(first) - value(second)
+    return _per_group(diff, deficits, by).rename(f"{first} - {second}")
+
+
+# -- per-field lesions ---------------------------------------------------------------------------
+FIELD_COLUMNS = ("field", "n_units", "action", "errors_per_1000", "n")
+
+
+def action_errors(performance: pd.DataFrame, by: Sequence[str] = ()) -> pd.DataFrame:
+    """Table 1 errors per teacher's action: of the steps whose teacher's action is ``action``,
+    how many per 1000 the student performs wrongly.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``by + [action, errors_per_1000, n]``, every action of ``ACTIONS`` per group
+        (``errors_per_1000`` NaN and ``n`` 0 for an action the teacher never takes).
+    """
+    by = list(by)
+    check_table(performance, [*by, "teacher_action", "student_action"], "performance")
+    teacher = performance["teacher_action"].astype(str)
+    frame = performance.assign(
+        action=teacher, _v=1000.0 * (teacher != performance["student_action"].astype(str))
+    )
+    groups = frame[by].drop_duplicates() if by else pd.DataFrame(index=[0])
+    grid = groups.merge(pd.DataFrame({"action": list(ACTIONS)}), how="cross")
+    agg = frame.groupby([*by, "action"], sort=False)["_v"].agg(["mean", "size"]).reset_index()
+    out = grid.merge(agg, on=[*by, "action"], how="left")
+    out = out.rename(columns={"mean": "errors_per_1000", "size": "n"})
+    out["n"] = out["n"].fillna(0).astype(np.int64)
+    return out[[*by, "action", "errors_per_1000", "n"]].reset_index(drop=True)
+
+
+def field_lesions(
+    net: Any,
+    fields: Mapping[str, Sequence[int] | np.ndarray] | np.ndarray,
+    states: pd.DataFrame,
+) -> pd.DataFrame:
+    """Table 1, per teacher's action, intact and with each motor unit's field silenced.
+
+    Parameters
+    ----------
+    net
+        A trained :class:`~mirror_analysis.network.MirrorNetwork`.
+    fields
+        Field name (a motor unit of ``ACTIONS``) -> HM units, or the ``(4, n_hidden)`` mask
+        of :func:`mirror_analysis.classify.motor_receptive_fields` (row ``k`` is the field of
+        ``ACTIONS[k]``).
+    states
+        Table 1 states, as in :func:`lesion_steps`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        :data:`FIELD_COLUMNS`: ``field`` ('intact' or the lesioned field's action),
+        its size, ``action`` (the teacher's), errors per 1000 steps of that action and the
+        steps. One batched ``perform`` per field (an empty field is not run: NaN rows).
+    """
+    n = _n_hidden(net)
+    if isinstance(fields, np.ndarray) and fields.dtype == bool:
+        if fields.shape != (len(ACTIONS), n):
+            raise ValueError(
+                f"a field mask must have shape ({len(ACTIONS)}, {n}), got {fields.shape}"
+            )
+        fields = {a: fields[k] for k, a in enumerate(ACTIONS)}
+    sets = _check_sets(fields, n, "fields")
+    for name in sets:
+        check_choice(name, "field", ACTIONS)
+    perform = _Performance(net, states)
+    parts = []
+    for name, units in {"intact": np.array([], dtype=np.int64), **sets}.items():
+        if name != "intact" and units.size == 0:
+            part = action_errors(
+                perform.steps.assign(student_action=perform.steps["teacher_action"])
+            )
+            part["errors_per_1000"] = np.nan
+        else:
+            part = action_errors(perform(_model(net, units)))
+        part.insert(0, "n_units", int(units.size))
+        part.insert(0, "field", name)
+        parts.append(part)
+    return pd.concat(parts, ignore_index=True)[list(FIELD_COLUMNS)]
+
+
+def action_deficits(errors: pd.DataFrame, by: Sequence[str] = ()) -> pd.DataFrame:
+    """The 4 x 4 table of field lesions: per lesioned field and teacher's action, errors per
+    1000 steps of that action after the lesion minus intact (``deficit``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``by + [field, action, deficit]`` for every field but 'intact'.
+    """
+    by = list(by)
+    check_table(errors, [*by, "field", "action", "errors_per_1000"], "errors")
+    intact = errors[errors["field"] == "intact"]
+    if len(intact) == 0:
+        raise ValueError("errors has no 'intact' rows: the deficits are measured from them")
+    ref = intact[[*by, "action", "errors_per_1000"]].rename(columns={"errors_per_1000": "_i"})
+    out = errors[errors["field"] != "intact"].merge(ref, on=[*by, "action"], how="left")
+    out["deficit"] = out["errors_per_1000"] - out["_i"]
+    return out[[*by, "field", "action", "deficit"]].reset_index(drop=True)
+
+
+def action_specificity(deficits: pd.DataFrame, by: Sequence[str] = ()) -> pd.DataFrame:
+    """Mean deficit of a field's own action minus the mean deficit of the other actions.
+
+    The mean of the diagonal (``field == action``) of the 4 x 4 table minus the mean of its
+    off-diagonal cells, per group; NaN cells (an empty field, an action the teacher never
+    takes) are left out. Positive when each field's lesion harms its own action most.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``by + [diagonal, off_diagonal, value]``.
+    """
+    by = list(by)
+    check_table(deficits, [*by, "field", "action", "deficit"], "deficits")
+    frame, keys = _keyed(deficits, by)
+    frame = frame.assign(_diag=frame["field"].astype(str) == frame["action"].astype(str))
+    means = frame.groupby([*keys, "_diag"], sort=False)["deficit"].mean().unstack("_diag")
+    means = means.reindex(columns=[True, False])
+    out = pd.DataFrame(
+        {"diagonal": means[True].to_numpy(float), "off_diagonal": means[False].to_numpy(float)}
+    )
+    out["value"] = out["diagonal"] - out["off_diagonal"]
+    if by:
+        out = pd.concat([means.index.to_frame(index=False), out], axis=1)
+    return out[[*by, "diagonal", "off_diagonal", "value"]]

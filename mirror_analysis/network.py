@@ -311,6 +311,32 @@ class MirrorNetwork:
         }
         return PerturbationSet(perturbations, sizes)
 
+    def _hm_response(
+        self, at: PerturbationSet, site: str, z: np.ndarray | None, r: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The HM activation at ``site`` with its injected currents, before the other modes.
+
+        From the input ``z`` (``r = f(W_bu z + current)``), or, for the step-2 activation
+        ``r`` that has no explicit net input, ``f(f^-1(r) + current)`` on the driven units
+        (:mod:`mirror_analysis.perturb`). Without a current this is the unperturbed pass.
+        """
+        injected = at.current(site)
+        if r is None:
+            if injected is None:
+                return self.hm.infer(z)
+            u = self.hm.net_input(z)
+            r = self.hm.transfer(u)
+            cols, current = injected
+            r[:, cols] = self.hm.transfer(u[:, cols] + current.astype(u.dtype))
+            return r
+        if injected is None:
+            return r
+        cols, current = injected
+        r = np.array(r, dtype=self.hm.dtype, copy=True)
+        u = self.hm.inverse_transfer(r[:, cols])
+        r[:, cols] = self.hm.transfer(u + current.astype(u.dtype))
+        return r
+
     def recognise(
         self,
         vision: np.ndarray,
@@ -334,7 +360,7 @@ class MirrorNetwork:
         n = len(v)
         m = motor_rows(motor, n, self.config.codes)
         at = self.perturbations(perturbations)
-        r = at("HM.r", self.hm.infer(np.concatenate([v, m], axis=1)))
+        r = at("HM.r", self._hm_response(at, "HM.r", np.concatenate([v, m], axis=1)))
         i = np.concatenate([np.zeros((n, self.layout.n_language), dtype=r.dtype), r], axis=1)
         dist = at("SOM.distance", self.som.distances(i))
         winner = np.argmin(dist, axis=1)
@@ -378,11 +404,13 @@ class MirrorNetwork:
         lang = language_rows(word, n, self.config.codes)
         at = self.perturbations(perturbations)
         z1 = np.concatenate([v, np.zeros((n, self.layout.n_motor))], axis=1)
-        r1 = at("HM.r1", self.hm.infer(z1))
+        r1 = at("HM.r1", self._hm_response(at, "HM.r1", z1))
         dist = self.som.distances(np.concatenate([lang.astype(r1.dtype), r1], axis=1))
         dist = at("SOM.distance", dist)
         winner = np.argmin(dist, axis=1)
-        r2 = at("HM.r2", self.som.W[winner, self.layout.hidden])
+        r2 = at(
+            "HM.r2", self._hm_response(at, "HM.r2", None, self.som.W[winner, self.layout.hidden])
+        )
         recon = self.hm.reconstruct(r2)
         motor = at("motor.output", recon[:, self.layout.motor])
         action = np.asarray(ACTIONS, dtype=object)[np.argmax(motor, axis=1)]

@@ -1,4 +1,4 @@
-"""Stimulation and ablation: clamp, silence, scale or drive any units of any area at any step.
+"""Stimulation and ablation: clamp, silence, scale, drive or inject current into any units.
 
 A :class:`Perturbation` names a *site* of a pass through the hierarchy, the same
 ``area.signal`` names the probes record (:mod:`mirror_analysis.probes`), a set of units and
@@ -15,10 +15,23 @@ site              pass                         what it is
 ``language``      recognition                  the winner's language weights (top-down)
 ================  ===========================  ==========================================
 
-Modes: ``clamp`` sets the units to ``value``; ``silence`` sets them to the site's silent
-level (0 for activations; ``+inf`` for SOM distances, i.e. the unit can no longer win);
-``scale`` multiplies them by ``value``; ``add`` adds ``value`` (electrode-like current; on
-SOM distances a *negative* value excites, since the smallest distance wins).
+Modes:
+
+- ``current`` (HM sites only: :data:`CURRENT_SITES`): electrode-like current injected into
+  the units' *net input*, before the HM transfer function ``f``, so the output stays in
+  ``f``'s range ``(0, 1)``. At ``HM.r`` and ``HM.r1`` the net input is ``W_bu z``. At
+  ``HM.r2`` the top-down drive has no explicit net input (the paper sets ``r2`` to the SOM
+  winner's HM weights), so it is the net input that ``f`` maps to those weights,
+  ``f^-1(r2)`` (:meth:`~mirror_analysis.hm.HMArea.inverse_transfer`): the driven unit's
+  output becomes ``f(f^-1(r2) + value)``. Currents of several perturbations of one site add.
+- ``clamp`` sets the units' output to ``value``; ``silence`` sets it to the site's silent
+  level (0 for activations; ``+inf`` for SOM distances, i.e. the unit can no longer win);
+  ``scale`` multiplies it by ``value``; ``add`` adds ``value`` to the output, after ``f``
+  (on SOM distances a *negative* value excites, since the smallest distance wins).
+
+``value`` is one number or one number per unit (e.g. each unit clamped to its own observed
+maximum). Currents act first (they change the net input); the other modes act on the
+output, in the order given, so a clamp or a silence overrides a current.
 
 :meth:`MirrorNetwork.recognise`, :meth:`~MirrorNetwork.perform` and
 :meth:`~MirrorNetwork.act` take ``perturbations=``; the weights are never changed.
@@ -33,11 +46,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MODES = ("clamp", "silence", "scale", "add")
+MODES = ("clamp", "silence", "scale", "add", "current")
 #: Perturbation sites per pass, in the order the pass reaches them.
 RECOGNITION_SITES = ("HM.r", "SOM.distance", "language.top_down")
 PERFORMANCE_SITES = ("HM.r1", "SOM.distance", "HM.r2", "motor.output")
 SITES = tuple(dict.fromkeys(RECOGNITION_SITES + PERFORMANCE_SITES))
+#: The sites whose units have a transfer function, where a current can be injected.
+CURRENT_SITES = ("HM.r", "HM.r1", "HM.r2")
 #: Sites of each area (for lesions).
 AREA_SITES = {
     "HM": ("HM.r", "HM.r1", "HM.r2"),
@@ -58,22 +73,29 @@ class Perturbation:
     units
         Flat unit indices on that site's sheet (``row * n_cols + col`` for HM and SOM).
     mode
-        One of :data:`MODES`.
+        One of :data:`MODES`; ``'current'`` only at :data:`CURRENT_SITES`.
     value
-        The clamp level, the scale factor or the added current; ignored by ``silence``.
-        Finite, except that a SOM distance may be clamped to ``-inf`` (the unit wins).
+        The clamp level, the scale factor, the added activation or the injected current
+        (net-input units); ignored by ``silence``. One number, or a 1-D array of one number
+        per unit in the order of ``units`` (then ``units`` must be distinct). Finite, except
+        that a SOM distance may be clamped to ``-inf`` (the unit wins).
     """
 
     site: str
     units: np.ndarray
     mode: str = "clamp"
-    value: float = 1.0
+    value: float | np.ndarray = 1.0
 
     def __post_init__(self) -> None:
         if self.site not in SITES:
             raise ValueError(f"unknown perturbation site {self.site!r}; expected one of {SITES}")
         if self.mode not in MODES:
             raise ValueError(f"unknown perturbation mode {self.mode!r}; expected one of {MODES}")
+        if self.mode == "current" and self.site not in CURRENT_SITES:
+            raise ValueError(
+                f"a current is injected before a transfer function, which {self.site} does not "
+                f"have; expected one of {CURRENT_SITES}"
+            )
         try:
             units = np.asarray(self.units)
         except (TypeError, ValueError) as exc:  # pragma: no cover - numpy accepts nearly all
@@ -89,19 +111,45 @@ class Perturbation:
             raise ValueError(f"perturbation of {self.site} names no units")
         if units.min() < 0:
             raise ValueError(f"unit index {int(units.min())} is negative")
-        value = float(self.value)
-        ok = np.isfinite(value) or (
-            value == -np.inf and self.site == "SOM.distance" and self.mode == "clamp"
-        )
-        if not ok:
-            raise ValueError(
-                f"perturbation value must be a finite number (or -inf for clamping a SOM "
-                f"distance), got {self.value!r}"
-            )
-        units = np.unique(units.astype(np.int64))
+        units = units.astype(np.int64)
+        value = self._value(units)
+        order = np.argsort(units, kind="stable")
+        if isinstance(value, np.ndarray):
+            if np.unique(units).size != units.size:
+                raise ValueError(
+                    "a perturbation with one value per unit needs distinct units, got repeated "
+                    f"unit indices in {self.site}"
+                )
+            value = value[order]
+            value.setflags(write=False)
+        units = np.unique(units)
         units.setflags(write=False)
         object.__setattr__(self, "units", units)
         object.__setattr__(self, "value", value)
+
+    def _value(self, units: np.ndarray) -> float | np.ndarray:
+        """The value as a float, or as a float64 array of one value per unit."""
+        try:
+            arr = np.array(self.value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"perturbation value must be a number or one number per unit, got "
+                f"{self.value!r:.80}"
+            ) from exc
+        if arr.ndim > 1 or (arr.ndim == 1 and arr.shape != units.shape):
+            raise ValueError(
+                f"perturbation value must be one number or one per unit ({units.size}), got "
+                f"shape {arr.shape}"
+            )
+        ok = np.isfinite(arr) | (
+            (arr == -np.inf) & (self.site == "SOM.distance") & (self.mode == "clamp")
+        )
+        if not np.all(ok):
+            raise ValueError(
+                f"perturbation value must be a finite number (or -inf for clamping a SOM "
+                f"distance), got {arr[~ok].ravel()[0]!r} in {self.value!r:.80}"
+            )
+        return float(arr) if arr.ndim == 0 else arr
 
     def check(self, size: int) -> None:
         """Refuse unit indices beyond the site's ``size`` units."""
@@ -112,7 +160,11 @@ class Perturbation:
             )
 
     def apply(self, x: np.ndarray) -> np.ndarray:
-        """``x`` ``(n, size)`` with the perturbation applied (a new array)."""
+        """``x`` ``(n, size)`` with the perturbation applied (a new array).
+
+        For a ``current`` ``x`` is the net input (the current is added to it); for every
+        other mode, the site's output.
+        """
         out = np.array(x, copy=True)
         cols = self.units
         if self.mode == "clamp":
@@ -121,15 +173,17 @@ class Perturbation:
             out[:, cols] = np.inf if self.site == "SOM.distance" else 0.0
         elif self.mode == "scale":
             out[:, cols] *= self.value
-        else:
+        else:  # 'add' to the output, 'current' to the net input
             out[:, cols] += self.value
         return out
 
     def __repr__(self) -> str:
-        return (
-            f"Perturbation({self.site!r}, {len(self.units)} units, {self.mode!r}, "
-            f"value={self.value:g})"
+        value = (
+            f"value={self.value:g}"
+            if isinstance(self.value, float)
+            else f"values {float(np.min(self.value)):g} .. {float(np.max(self.value)):g}"
         )
+        return f"Perturbation({self.site!r}, {len(self.units)} units, {self.mode!r}, {value})"
 
 
 class PerturbationSet:
@@ -139,6 +193,7 @@ class PerturbationSet:
         if isinstance(perturbations, Perturbation):
             perturbations = [perturbations]
         self.by_site: dict[str, list[Perturbation]] = {}
+        self.sizes = dict(sizes)
         for p in perturbations:
             if not isinstance(p, Perturbation):
                 raise ValueError(f"perturbations must be Perturbation objects, got {p!r:.80}")
@@ -146,10 +201,31 @@ class PerturbationSet:
             self.by_site.setdefault(p.site, []).append(p)
 
     def __call__(self, site: str, x: np.ndarray) -> np.ndarray:
-        """Apply every perturbation of ``site`` to ``x``, in the order given."""
+        """Apply every perturbation of ``site`` but the currents to ``x``, in the order given."""
         for p in self.by_site.get(site, ()):
-            x = p.apply(x)
+            if p.mode != "current":
+                x = p.apply(x)
         return x
+
+    def has_current(self, site: str) -> bool:
+        """Whether a current is injected at ``site``."""
+        return any(p.mode == "current" for p in self.by_site.get(site, ()))
+
+    def current(self, site: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """The driven units of ``site`` and the total current each receives, or None.
+
+        Currents add: ``(units, current)``, sorted unique indices and one float64 value each.
+        """
+        total = np.zeros(self.sizes[site], dtype=np.float64)
+        driven = np.zeros(self.sizes[site], dtype=bool)
+        for p in self.by_site.get(site, ()):
+            if p.mode == "current":
+                np.add.at(total, p.units, p.value)
+                driven[p.units] = True
+        if not driven.any():
+            return None
+        units = np.flatnonzero(driven)
+        return units, total[units]
 
     def __bool__(self) -> bool:
         return bool(self.by_site)

@@ -4,19 +4,21 @@ Per unit and condition of a :class:`~mirror_analysis.probes.Recording`:
 
 - :func:`unit_selectivity`: the preferred behaviour (word) and preferred motor unit (action),
   a preference index on baseline-subtracted mean responses, and the eta-squared of a one-way
-  ANOVA by label with its F test and Benjamini-Hochberg q-value. HM responses are the
-  activations (``HM.r`` in observation and vision only, ``HM.r2`` in execution); SOM responses
-  the graded activation ``-distance``.
+  ANOVA by label with its F test and Benjamini-Hochberg q-value. The ANOVA runs on trial
+  means, as a single-unit tuning analysis does: one value per episode for the behaviour, one
+  value per (episode, action) for the action, never on the autocorrelated steps. HM
+  responses are the activations (``HM.r`` in observation and vision only, ``HM.r2`` in
+  execution); SOM responses the graded activation ``-distance``.
 - :func:`som_preferences`: the usual SOM labelling by winner hits (a unit's wins per label),
   with the purity of each unit's wins.
 - :func:`som_quality`: quantisation and topographic error (Kohonen 2001; Kiviluoto 1996) of
   the SOM inputs the trials produce in each condition.
 - :func:`winner_stability`: how the SOM winner and the action change when the instruction is
   removed from the performance input.
-- :func:`behaviour_purity_test` and :func:`action_topography`: the paper's claims that SOM
-  units establish different behaviour-specific bindings and that their motor fields change
-  gradually along the sheet (Fig. 4b), against permutation nulls; :func:`seed_claim`
-  combines the per-seed results into one claim row (the claims contract).
+- :func:`behaviour_purity_test` and :func:`action_topography`: the quantities of the paper's
+  statements that SOM units establish different behaviour-specific bindings and that their
+  motor fields change gradually along the sheet (Fig. 4b), each against a permutation null
+  (one seed; the test over seeds is the claims registry's, :mod:`mirror_analysis.claims`).
 
 Action labels: in the recognition conditions (observation, vision only) the teacher's action
 of the step (what is seen); in the performance conditions (execution, language only, null)
@@ -36,7 +38,6 @@ from ._validation import as_float_array, check_choice, check_int, check_rng, che
 from .encoding import ACTIONS, WORDS, encode_vision, encode_word
 from .network import MirrorNetwork
 from .probes import CONDITIONS, RECOGNITION_CONDITIONS, Recording
-from .statistics import claim_row
 
 AREAS = ("HM", "SOM")
 LABELS = ("behaviour", "action")
@@ -240,6 +241,58 @@ def preference(
     return pref, index, r_pref
 
 
+def trial_means(X: np.ndarray, index: np.ndarray, n_groups: int) -> np.ndarray:
+    """Mean of the rows of ``X`` per group ``index`` (0 .. n_groups-1), ``(n_groups, n_units)``.
+
+    Every group must hold at least one row.
+    """
+    X = np.asarray(X, dtype=np.float64)
+    index = np.asarray(index, dtype=np.int64)
+    counts = np.bincount(index, minlength=n_groups)
+    if counts.size != n_groups or np.any(counts == 0):
+        raise ValueError(
+            f"every one of the {n_groups} groups needs at least one step; group indices must "
+            f"lie in 0..{n_groups - 1}"
+        )
+    order = np.argsort(index, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    return np.add.reduceat(X[order], starts, axis=0) / counts[:, None]
+
+
+def episode_label_means(
+    X: np.ndarray, episode: np.ndarray, codes: np.ndarray, n_levels: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each episode's mean response per label, the unit of the action ANOVA.
+
+    Parameters
+    ----------
+    X
+        Responses ``(n_steps, n_units)``.
+    episode
+        Each step's episode index (:func:`episode_index`).
+    codes
+        Each step's label code (0 .. n_levels-1).
+    n_levels
+        Number of possible labels.
+
+    Returns
+    -------
+    (means, cell_codes)
+        ``(n_cells, n_units)``: one row per (episode, label) pair that occurs, the mean over
+        its steps; and each row's label code. A label that an episode shows for 30 steps and
+        one it shows for 2 weigh alike, as trials do in a tuning analysis.
+    """
+    episode = np.asarray(episode, dtype=np.int64)
+    codes = np.asarray(codes, dtype=np.int64)
+    if episode.shape != codes.shape or episode.shape != (len(X),):
+        raise ValueError(
+            f"episode and codes must have one entry per step ({len(X)}), got shapes "
+            f"{episode.shape} and {codes.shape}"
+        )
+    cells, inverse = np.unique(episode * n_levels + codes, return_inverse=True)
+    return trial_means(X, inverse.ravel(), cells.size), cells % n_levels
+
+
 def _bh(p: np.ndarray) -> np.ndarray:
     """Benjamini-Hochberg q-values of the finite entries of ``p`` (NaN stays NaN)."""
     q = np.full(p.shape, np.nan)
@@ -275,10 +328,14 @@ def unit_selectivity(
     pandas.DataFrame
         One row per (unit, condition, label): ``seed, area, unit, row, col, condition, label,
         preferred, preference_index, response, eta_squared, F, p_value, q_value, df_between,
-        df_within, n``. Behaviour is analysed over trials (each episode's mean response; an
-        episode is one behaviour), action over steps (actions change within an episode).
-        ``response`` is the preferred label's baseline-subtracted mean; ``q_value`` the
-        Benjamini-Hochberg q over the area's units within (condition, label).
+        df_within, n``. The ANOVA runs on trial means, not on steps (the steps of one
+        episode are autocorrelated, so a step-level F test would count them as independent
+        replicates): behaviour over the episodes (each episode's mean response; an episode
+        is one behaviour), action over the (episode, action) cells (each episode's mean
+        response while it shows or produces that action; :func:`episode_label_means`).
+        ``n`` is the number of those means. ``response`` is the preferred label's
+        baseline-subtracted mean (of those means); ``q_value`` the Benjamini-Hochberg q over
+        the area's units within (condition, label).
     """
     _check_recording(recording)
     check_choice(area, "area", AREAS)
@@ -305,13 +362,11 @@ def unit_selectivity(
         for label in labels:
             levels = label_levels(label)
             if label == "behaviour":
-                onehot = np.zeros((len(X), n_episodes))
-                onehot[np.arange(len(X)), ep_index] = 1.0
-                data = (onehot.T @ X) / onehot.sum(axis=0)[:, None]
+                data = trial_means(X, ep_index, n_episodes)
                 codes = _codes(ep_behaviour, levels)
             else:
-                data = X
-                codes = _codes(step_labels(recording, condition, label), levels)
+                step_codes = _codes(step_labels(recording, condition, label), levels)
+                data, codes = episode_label_means(X, ep_index, step_codes, len(levels))
             res = anova_by_label(data, codes, len(levels))
             pref, index, r_pref = preference(res["means"], base, res["counts"])
             parts.append(
@@ -571,7 +626,7 @@ def winner_stability(net: MirrorNetwork, recording: Recording) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["seed", "behaviour", "measure", "value", "n_steps"])
 
 
-# -- the paper's claims --------------------------------------------------------------------
+# -- the SOM statements, one seed against a permutation null ---------------------------
 def _permutation_summary(observed: float, null: np.ndarray) -> dict[str, float]:
     sd = float(null.std(ddof=1)) if null.size > 1 else float("nan")
     return {
@@ -726,50 +781,3 @@ def action_topography(
         row.update(_permutation_summary(observed, null))
         out.append(row)
     return pd.DataFrame(out)
-
-
-def seed_claim(
-    per_seed: pd.DataFrame, claim: str, test: str, *, alpha: float = 0.05
-) -> dict[str, object]:
-    """One claims-contract row from per-seed permutation results (``observed``, ``null_mean``,
-    ``p_value``; one row per seed).
-
-    With two or more seeds: a one-sided one-sample t-test across seeds of the excess
-    ``observed - null_mean`` > 0, effect size Cohen's d of the excess. With one seed (or no
-    spread across seeds) the per-seed permutation p-values are combined by Fisher's method
-    and the effect size is the mean permutation z. The claim passes when ``p < alpha`` and
-    the mean excess is positive.
-    """
-    need = ["seed", "observed", "null_mean", "p_value"]
-    check_table(per_seed, need, "per_seed")
-    if per_seed["seed"].duplicated().any():
-        raise ValueError("per_seed must hold exactly one row per seed")
-    excess = (per_seed["observed"] - per_seed["null_mean"]).to_numpy(float)
-    n = int(excess.size)
-    sd = float(excess.std(ddof=1)) if n > 1 else 0.0
-    if n > 1 and sd > 0:
-        res = stats.ttest_1samp(excess, 0.0, alternative="greater")
-        statistic, p = float(res.statistic), float(res.pvalue)
-        effect, measure = float(excess.mean() / sd), "Cohen's d"
-        how = f"one-sided one-sample t-test across {n} seeds of {test}"
-    else:
-        statistic, p = stats.combine_pvalues(per_seed["p_value"].to_numpy(float), "fisher")
-        statistic, p = float(statistic), float(p)
-        z = per_seed["z"].to_numpy(float) if "z" in per_seed else np.full(n, np.nan)
-        effect, measure = (
-            float(np.nanmean(z)) if np.isfinite(z).any() else float("nan"),
-            ("permutation z"),
-        )
-        how = f"Fisher's combination over {n} seed(s) of permutation tests of {test}"
-    return claim_row(
-        claim,
-        how,
-        statistic=statistic,
-        p_value=p,
-        effect_size=effect,
-        effect_measure=measure,
-        n=n,
-        alpha=alpha,
-        supported=excess.mean() > 0,
-        min_n=1,  # one seed's permutation test can reach alpha
-    )

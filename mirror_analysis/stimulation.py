@@ -5,31 +5,47 @@ activated, e.g. by electrode stimulation, then neurons downstream would not be d
 excited and no motor action would take place", and likens the SOM area to F6, which "acts
 as a switch ... but is itself unable to evoke reliable and fast motor responses". This
 module measures what stimulation does to a :class:`~mirror_analysis.network.MirrorNetwork`
-in performance (instruction + vision, no motor input):
+in performance (instruction + vision, no motor input), as an electrode would do it:
+
+- **current** (mode ``'current'``, the default): the dose is injected into the HM units'
+  net input, *before* the transfer function ``f``, so their output stays in ``f``'s range
+  ``(0, 1)``. At step 1 the net input is ``W_bu [vision, 0]``; at step 2 it is the net
+  input that ``f`` maps to the SOM winner's HM weights, ``f^-1(r2)``
+  (:mod:`mirror_analysis.perturb`). A dose is in net-input units: ``f(0) = 1/65``, and a
+  resting unit reaches ``f = 0.5`` at ``log(64) / 2 = 2.08``.
+- **clamp** (mode ``'clamp'``): the units' output is set to a quantile ``q`` in ``[0, 1]``
+  of their own activations over a reference context (``q = 1``: each unit's observed
+  maximum over the trial states), so it never leaves the range the unit was seen in.
+- ``'add'``: the dose added to the output, after ``f`` (the previous design, kept for
+  comparison; its output can leave ``f``'s range).
+
+Sites (:data:`STIM_SITES`): ``'HM.r1'`` (step 1 only: it can act only by changing the SOM
+winner, the loop), ``'HM.r2'`` (step 2 only, the direct path: ``motor = W_td[motor] r2``),
+``'HM.both'`` (tonic: the same units receive the same drive at step 1 and step 2, as an
+electrode would) and ``'SOM.distance'`` (F6: a dose *lowers* the units' distances, i.e.
+excites them; the SOM has no transfer function to inject before).
 
 - :func:`performance_context` / :func:`resting_context`: a batch of performance inputs and
   its unstimulated pass (trial states with their instructions; or the resting network,
   zero vision and zero language, an electrode in a quiet animal).
-- :func:`stimulate`: one pass with ``units`` driven by ``dose`` at a site, through a
-  :class:`~mirror_analysis.perturb.Perturbation` of mode ``'add'``. Sites:
-  ``'HM.r2'`` (step 2, the direct path: ``motor = W_td[motor] r2``), ``'HM.r1'`` (step 1:
-  it can act only by changing the SOM winner, the loop) and ``'SOM.distance'`` (F6: a
-  positive dose *lowers* the units' distances, i.e. excites them).
-- :func:`dose_response`: the measures of :data:`MEASURES` at each dose, long-form.
+- :func:`stimulate`: one pass with ``units`` driven by ``dose``; :func:`stimulation` the
+  equivalent :class:`~mirror_analysis.perturb.Perturbation` list.
+- :func:`observed_quantile`: each unit's observed activation quantile (the clamp levels).
+- :func:`dose_response`: the measures of :data:`MEASURES` at each dose, long-form; the row of
+  dose 0 is the *sham* (the same pass with no current).
 - :func:`electrode_survey`: every unit of a site stimulated alone (one state).
 - :func:`output_gains` / :func:`direct_projection`: the analytic direct path, the
   output-potent projection ``W_td[motor, units]`` of a stimulation (Kaufman et al. 2014).
 - :func:`fit_threshold` / :func:`dose_thresholds`: logistic dose-response fits with a
   threshold that is reported as not reached rather than extrapolated.
-- :func:`sign_flip_test`: the exact paired randomisation test used across seeds.
 
 Every function takes explicit unit index arrays (never a classifier) and returns pandas
-DataFrames or numbers; the weights are never changed.
+DataFrames or numbers; the weights are never changed. Tests over seeds live in
+:mod:`mirror_analysis.claims`.
 """
 
 from __future__ import annotations
 
-import itertools
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -37,7 +53,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, stats
+from scipy import optimize
 
 from ._validation import (
     as_batch,
@@ -51,10 +67,20 @@ from ._validation import (
 from .encoding import ACTIONS, language_rows
 from .network import MirrorNetwork, Performance
 from .perturb import Perturbation
-from .statistics import claim_row, seeds_needed
 
-#: Where a stimulation can be applied in performance, in the order the pass reaches them.
-STIM_SITES = ("HM.r1", "SOM.distance", "HM.r2")
+#: Where a stimulation can be applied in performance.
+STIM_SITES = ("HM.r1", "SOM.distance", "HM.r2", "HM.both")
+#: The HM stimulation sites and the performance-step sites each drives.
+HM_STEPS = {"HM.r1": ("HM.r1",), "HM.r2": ("HM.r2",), "HM.both": ("HM.r1", "HM.r2")}
+#: What each site is, in words (for tables).
+SITE_LABELS = {
+    "HM.r1": "step 1 (SOM loop)",
+    "HM.r2": "step 2 (direct path)",
+    "HM.both": "both steps (tonic)",
+    "SOM.distance": "SOM units (F6)",
+}
+#: How an HM unit is driven: current before f, clamp within its observed range, add after f.
+STIM_MODES = ("current", "clamp", "add")
 #: The columns :func:`dose_response` measures at every dose.
 MEASURES = (
     "motor_change",
@@ -62,7 +88,7 @@ MEASURES = (
     "target_rate",
     "winner_change",
     "action_taken",
-    "predicted_motor_change",
+    "direct_motor_change",
 )
 #: Default response level of a threshold: half of the largest possible rate (1).
 HALF_MAXIMAL = 0.5
@@ -85,6 +111,21 @@ def check_doses(doses: Sequence[float] | np.ndarray, name: str = "doses") -> np.
     return arr
 
 
+def _check_mode(site: str, mode: str, doses: np.ndarray) -> str:
+    mode = check_choice(mode, "stimulation mode", STIM_MODES)
+    if site == "SOM.distance" and mode == "clamp":
+        raise ValueError(
+            "SOM.distance cannot be clamped within an observed range; stimulate it with "
+            "mode 'current' (lowered distances)"
+        )
+    if mode == "clamp" and np.any(doses > 1):
+        raise ValueError(
+            f"a clamp's dose is a quantile of the observed activations, in [0, 1]; got "
+            f"{doses.tolist()}"
+        )
+    return mode
+
+
 def site_size(net: MirrorNetwork, site: str) -> int:
     """Number of units at a stimulation site."""
     check_choice(site, "stimulation site", STIM_SITES)
@@ -104,11 +145,15 @@ class Context:
         The instruction codes, ``(n, n_language)``.
     base
         The unstimulated :class:`~mirror_analysis.network.Performance` (batch form).
+    net_input
+        The step-1 HM net input ``W_bu [vision, 0]``, ``(n, n_hidden)`` (``base.hm_r1`` is
+        ``f`` of it).
     """
 
     name: str
     language: np.ndarray
     base: Performance
+    net_input: np.ndarray
     _terms: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -120,27 +165,52 @@ class Context:
 
         Stimulated passes are compared with this rather than with ``base`` so that nothing
         that is unchanged differs by floating-point rounding (``base.motor`` comes from the
-        full reconstruction ``W_td r2``, the stimulated passes from its motor rows).
+        network's float32 reconstruction ``W_td r2``, the stimulated passes from
+        :meth:`motor_terms`).
         """
         if "unstimulated" not in self._terms:
-            self._terms["unstimulated"] = _downstream(
-                net, np.asarray(self.base.som_winner), np.asarray(self.base.hm_r2)
-            )
+            self._terms["unstimulated"] = _downstream(net, self, np.asarray(self.base.som_winner))
         return self._terms["unstimulated"]
 
     def som_terms(self, net: MirrorNetwork) -> dict[str, np.ndarray]:
-        """The unstimulated SOM input's terms of the squared distances (float64, memoised).
+        """The unstimulated SOM search (memoised), in the SOM's precision.
 
-        ``x`` = [language, r1] of every state: ``cross = x W^T``, ``x2 = |x|^2``,
-        ``w2 = |W|^2`` (so that ``d^2 = w2 - 2 cross + x2``).
+        ``sq`` the squared distance of every state's input ``x = [language, r1]`` to every
+        SOM unit but for the term ``|x|^2``, which is the same for all units of a state:
+        ``|w_k|^2 - 2 x . w_k``, ``(n, n_som)`` (computed in float64, stored in the SOM's
+        dtype, the precision of the network's own search); ``W`` the SOM weights on the HM
+        part, ``(n_som, n_hidden)``.
         """
-        if "cross" not in self._terms:
+        if "sq" not in self._terms:
             W = np.asarray(net.som.W, dtype=np.float64)
             x = np.concatenate(
                 [self.language, np.asarray(self.base.hm_r1, dtype=np.float64)], axis=1
             )
-            self._terms.update(cross=x @ W.T, x2=(x * x).sum(axis=1), w2=(W * W).sum(axis=1))
-        return {k: self._terms[k] for k in ("cross", "x2", "w2")}
+            sq = (W * W).sum(axis=1)[None, :] - 2.0 * (x @ W.T)
+            self._terms.update(
+                sq=sq.astype(net.som.dtype),
+                W=np.ascontiguousarray(net.som.W[:, net.layout.hidden]),
+            )
+        return {k: self._terms[k] for k in ("sq", "W")}
+
+    def motor_terms(self, net: MirrorNetwork) -> dict[str, np.ndarray]:
+        """The motor output of every SOM unit's ``r2`` and the motor weights, float64
+        (memoised): ``P = W_som[:, hidden] W_td[motor]^T`` ``(n_som, 4)``, ``W_motor`` =
+        ``W_td[motor]`` ``(4, n_hidden)``. The motor output of winner ``k`` with the step-2
+        activation changed by ``delta`` on ``units`` is ``P[k] + delta W_motor[:, units]^T``.
+        """
+        if "P" not in self._terms:
+            Wm = np.asarray(net.hm.W_td[net.layout.motor], dtype=np.float64)
+            Wh = np.asarray(net.som.W[:, net.layout.hidden], dtype=np.float64)
+            self._terms.update(P=Wh @ Wm.T, W_motor=Wm)
+        return {k: self._terms[k] for k in ("P", "W_motor")}
+
+    def quantile(self, step: str, q: float) -> np.ndarray:
+        """:func:`observed_quantile` of every HM unit (memoised)."""
+        key = ("quantile", step, float(q))
+        if key not in self._terms:
+            self._terms[key] = observed_quantile(self, step, q)
+        return self._terms[key]
 
 
 def performance_context(
@@ -152,7 +222,8 @@ def performance_context(
     """States (vision codes ``(n, 96)``) performed with instructions ``word`` (one or per row)."""
     v, _ = as_batch(vision, "vision", net.layout.n_vision)
     lang = np.array(language_rows(word, len(v), net.config.codes), dtype=np.float64)
-    return Context(str(name), lang, net.perform(v, lang))
+    z1 = np.concatenate([v, np.zeros((len(v), net.layout.n_motor))], axis=1)
+    return Context(str(name), lang, net.perform(v, lang), net.hm.net_input(z1))
 
 
 def resting_context(net: MirrorNetwork) -> Context:
@@ -163,73 +234,174 @@ def resting_context(net: MirrorNetwork) -> Context:
     )
 
 
+def observed_quantile(ctx: Context, step: str, q: float) -> np.ndarray:
+    """Each HM unit's ``q``-quantile of its activation over the states of ``ctx``.
+
+    ``step`` is ``'HM.r1'`` or ``'HM.r2'``; ``q = 0`` is the observed minimum, ``q = 1``
+    the observed maximum. Returns ``(n_hidden,)`` float64: a clamp level within the range
+    each unit was observed in.
+    """
+    check_choice(step, "performance step", ("HM.r1", "HM.r2"))
+    q = float(q)
+    if not 0.0 <= q <= 1.0:
+        raise ValueError(f"q must be a quantile in [0, 1], got {q!r}")
+    r = np.asarray(ctx.base.hm_r1 if step == "HM.r1" else ctx.base.hm_r2, dtype=np.float64)
+    return np.quantile(r, q, axis=0)
+
+
 # -- one stimulated pass ---------------------------------------------------------------------
 class Stimulated(NamedTuple):
-    """The downstream signals of a stimulated pass (batch form)."""
+    """The downstream signals of a stimulated pass (batch form).
+
+    ``direct`` is the direct path's share of the motor change per state: the largest
+    absolute motor change that the step-2 drive alone makes on top of the (possibly new)
+    SOM winner's ``r2``, ``max_a |W_td[a, units] . delta r2|`` (0 without a step-2 drive).
+    """
 
     winner: np.ndarray
     motor: np.ndarray
     action: np.ndarray
+    direct: np.ndarray
+
+
+def _downstream(
+    net: MirrorNetwork,
+    ctx: Context,
+    winner: np.ndarray,
+    units: np.ndarray | None = None,
+    delta: np.ndarray | None = None,
+) -> Stimulated:
+    """The motor output and action of SOM winners ``winner``, with the step-2 activation of
+    ``units`` changed by ``delta`` ``(n_rows, len(units))`` (None: unchanged)."""
+    t = ctx.motor_terms(net)
+    motor = t["P"][winner]
+    direct = np.zeros(len(motor))
+    if delta is not None:
+        change = delta @ t["W_motor"][:, units].T
+        motor = motor + change
+        direct = np.abs(change).max(axis=1)
+    action = np.asarray(ACTIONS, dtype=object)[np.argmax(motor, axis=1)]
+    return Stimulated(np.asarray(winner), motor, action, direct)
 
 
 def _resume(
-    net: MirrorNetwork, ctx: Context, site: str, transform: Callable[[np.ndarray], np.ndarray]
+    net: MirrorNetwork, ctx: Context, transform: Callable[[np.ndarray], np.ndarray]
 ) -> Stimulated:
-    """The performance pass of ``ctx`` resumed at ``site`` with ``transform`` applied there.
+    """The performance pass of ``ctx`` resumed at the SOM distances, ``transform`` applied.
+
+    ``transform`` may return more rows than the context has if it has one (a survey).
+    """
+    winner = np.argmin(transform(np.asarray(ctx.base.som_distance)), axis=1)
+    return _downstream(net, ctx, winner)
+
+
+def _drive(
+    net: MirrorNetwork, mode: str, r: np.ndarray, u: np.ndarray | None, value: Any
+) -> np.ndarray:
+    """The driven units' new output: ``f(u + value)``, ``value`` or ``r + value``.
+
+    ``r`` is their output, ``u`` their net input (None: ``f^-1(r)``, the step-2 drive).
+    """
+    dtype = net.hm.dtype
+    if mode == "current":
+        u = net.hm.inverse_transfer(r) if u is None else np.asarray(u, dtype=dtype)
+        return net.hm.transfer(u + np.asarray(value, dtype=np.float64).astype(dtype))
+    value = np.asarray(value, dtype=np.float64).astype(dtype)
+    if mode == "clamp":
+        return np.broadcast_to(value, r.shape).astype(dtype)
+    return (np.asarray(r, dtype=dtype) + value).astype(dtype)
+
+
+def _hm_pass(
+    net: MirrorNetwork,
+    ctx: Context,
+    units: np.ndarray,
+    drives: Mapping[str, tuple[str, Any]],
+    mask: np.ndarray | None = None,
+) -> Stimulated:
+    """The performance pass of ``ctx`` with ``units`` driven at the steps of ``drives``.
+
+    ``drives`` maps ``'HM.r1'`` and/or ``'HM.r2'`` to ``(mode, value)``, ``value`` one
+    number or one per unit. ``mask`` ``(n_rows, len(units))``, for a one-state context,
+    names the units driven in each row (a survey); None drives all of them in every state.
 
     The same equations as :meth:`MirrorNetwork.perform`, started from its unstimulated
-    signals: nothing upstream of the site depends on the stimulation. ``transform`` may
-    return more rows than the context has if the context has one row (a survey).
+    signals and vectorised over the states. Step 1: with ``delta`` the change of the driven
+    units' ``r1``, the squared SOM distances are ``|w_k - x|^2 - 2 delta . w_k[units] + 2
+    delta . x[units] + |delta|^2``, whose last two terms are the same for every SOM unit;
+    the winner is searched in the SOM's precision from the context's terms (the network's
+    winner but for ties within rounding). A state whose ``r1`` is unchanged keeps its
+    winner, and the winners of a drive are memoised in the context, so ``'HM.r1'`` and
+    ``'HM.both'`` search once. Step 2: the new winner's HM weights with the driven units'
+    drive applied, through the motor rows of ``W_td`` (:meth:`Context.motor_terms`).
     """
     lay, base = net.layout, ctx.base
-    if site == "HM.r1":
-        r1 = transform(np.asarray(base.hm_r1))
-        lang = np.broadcast_to(ctx.language, (len(r1), lay.n_language)).astype(r1.dtype)
-        dist = net.som.distances(np.concatenate([lang, r1], axis=1))
-        winner = np.argmin(dist, axis=1)
-    elif site == "SOM.distance":
-        winner = np.argmin(transform(np.asarray(base.som_distance)), axis=1)
-    else:
-        winner = np.asarray(base.som_winner)
-    if site == "HM.r2":
-        r2 = transform(np.asarray(base.hm_r2))
-        winner = np.broadcast_to(winner, (len(r2),))
-    else:
-        r2 = net.som.W[winner, lay.hidden]
-    return _downstream(net, winner, r2)
+    n_rows = ctx.n if mask is None else len(mask)
+    winner = np.broadcast_to(np.asarray(base.som_winner), (n_rows,))
+    if "HM.r1" in drives:
+        mode, value = drives["HM.r1"]
+        key = ("winner", units.tobytes(), mode, np.asarray(value, dtype=np.float64).tobytes())
+        if mask is None and key in ctx._terms:
+            winner = ctx._terms[key]
+        else:
+            r1 = np.asarray(base.hm_r1)[:, units]
+            new = _drive(net, mode, r1, np.asarray(ctx.net_input)[:, units], value)
+            if mask is not None:
+                new = np.where(mask, new, r1)
+            t = ctx.som_terms(net)
+            delta = (new - r1).astype(t["sq"].dtype)
+            moved = np.any(delta != 0.0, axis=1)
+            score = delta @ t["W"][:, units].T
+            score *= -2.0
+            score += t["sq"]
+            winner = np.where(moved, np.argmin(score, axis=1), winner)
+            if mask is None:  # step 1 of 'HM.r1' and 'HM.both' alike: searched once
+                ctx._terms[key] = winner
+    if "HM.r2" not in drives:
+        return _downstream(net, ctx, winner)
+    mode, value = drives["HM.r2"]
+    old = np.asarray(net.som.W[winner[:, None], lay.hidden.start + units], dtype=net.hm.dtype)
+    new = _drive(net, mode, old, None, value)
+    if mask is not None:
+        new = np.where(mask, new, old)
+    return _downstream(net, ctx, winner, units, new.astype(np.float64) - old.astype(np.float64))
 
 
-def _downstream(net: MirrorNetwork, winner: np.ndarray, r2: np.ndarray) -> Stimulated:
-    """The motor rows of ``W_td r2`` and the most active motor unit."""
-    motor = np.asarray(r2, dtype=net.hm.dtype) @ net.hm.W_td[net.layout.motor].T
-    action = np.asarray(ACTIONS, dtype=object)[np.argmax(motor, axis=1)]
-    return Stimulated(np.asarray(winner), motor, action)
+def _som_dose(dose: float) -> float:
+    return -float(dose) if dose else 0.0
 
 
-def _r1_added(net: MirrorNetwork, ctx: Context, units: np.ndarray, dose: float) -> Stimulated:
-    """Step 1 with ``dose`` added to ``units`` of ``r1``: the SOM search, expanded in the dose.
+def stimulation(
+    site: str,
+    units: Sequence[int] | np.ndarray,
+    dose: float,
+    mode: str = "current",
+    levels: Mapping[str, np.ndarray] | None = None,
+) -> list[Perturbation]:
+    """The :class:`~mirror_analysis.perturb.Perturbation` list of one stimulation.
 
-    With ``x' = x + dose e_U`` (``e_U`` the indicator of ``units`` in the ``r`` part of the
-    SOM input), ``|w_k - x'|^2 = w2_k - 2 (x w_k + dose S_k) + x2 + 2 dose x_U + dose^2 |U|``
-    with ``S_k = sum_{u in U} w_k[u]``: the stimulated SOM search costs ``O(n_states x
-    n_som)`` instead of a full distance computation. Computed in float64 from the
-    context's terms; the winner equals the network's float32 search but for ties within
-    rounding (tested against :meth:`MirrorNetwork.perform`).
+    ``'SOM.distance'``: ``'add'`` of ``-dose`` (a lowered distance excites). HM sites: one
+    perturbation per performance step of the site (:data:`HM_STEPS`), of mode ``'current'``
+    (``dose`` injected into the net input) or ``'add'`` (``dose`` added after f), or
+    ``'clamp'`` to ``levels[step]``, one value per unit (see :func:`observed_quantile`).
     """
-    t = ctx.som_terms(net)
-    cols = net.layout.n_language + units
-    S = np.asarray(net.som.W[:, cols], dtype=np.float64).sum(axis=1)
-    xu = np.asarray(ctx.base.hm_r1, dtype=np.float64)[:, units].sum(axis=1)
-    own = t["x2"] + 2.0 * dose * xu + dose * dose * units.size
-    sq = t["w2"][None, :] - 2.0 * (t["cross"] + dose * S[None, :]) + own[:, None]
-    winner = np.argmin(sq, axis=1)
-    return _downstream(net, winner, net.som.W[winner, net.layout.hidden])
+    site = check_choice(site, "stimulation site", STIM_SITES)
+    mode = _check_mode(site, mode, np.zeros(1))
+    if site == "SOM.distance":
+        return [Perturbation(site, units, "add", _som_dose(dose))]
+    if mode == "clamp":
+        missing = [s for s in HM_STEPS[site] if levels is None or s not in levels]
+        if missing:
+            raise ValueError(f"a clamp at {site} needs levels for {missing}")
+        return [Perturbation(s, units, "clamp", levels[s]) for s in HM_STEPS[site]]
+    return [Perturbation(s, units, mode, float(dose)) for s in HM_STEPS[site]]
 
 
-def stimulation(site: str, units: np.ndarray, dose: float) -> Perturbation:
-    """The :class:`~mirror_analysis.perturb.Perturbation` of a dose: ``'add'``; negative on SOM."""
-    value = -float(dose) if site == "SOM.distance" else float(dose)
-    return Perturbation(site, units, "add", value)
+def clamp_levels(
+    reference: Context, site: str, units: np.ndarray, q: float
+) -> dict[str, np.ndarray]:
+    """Per driven step of ``site``, the ``q``-quantile of each of ``units`` over ``reference``."""
+    return {s: reference.quantile(s, q)[units] for s in HM_STEPS[site]}
 
 
 def stimulate(
@@ -238,20 +410,45 @@ def stimulate(
     site: str,
     units: Sequence[int] | np.ndarray,
     dose: float,
+    *,
+    mode: str = "current",
+    reference: Context | None = None,
 ) -> Stimulated:
     """One pass over ``ctx`` with ``units`` at ``site`` driven by ``dose``.
 
-    Equal to ``net.perform(..., perturbations=[stimulation(site, units, dose)])`` (tested),
-    but computed from the context's unstimulated pass: stimulating step 2 or the SOM costs
-    no SOM search, and step 1 a search expanded in the dose (:func:`_r1_added`).
+    Parameters
+    ----------
+    site
+        One of :data:`STIM_SITES`; ``'HM.both'`` drives the units at both steps.
+    dose
+        The injected current (``mode='current'``, net-input units), the added activation
+        (``'add'``), or the quantile in [0, 1] of each unit's activations over ``reference``
+        that it is clamped to (``'clamp'``). On ``'SOM.distance'``: the lowered distance.
+    reference
+        The context whose observed activations set the clamp levels (default ``ctx``).
+
+    Equal to ``net.perform(..., perturbations=stimulation(site, units, dose, mode, ...))``
+    (tested), but computed from the context's unstimulated pass: stimulating step 2 or the
+    SOM costs no SOM search, and step 1 a search expanded in the change of ``r1``.
     """
     site = check_choice(site, "stimulation site", STIM_SITES)
     units = as_units(units, site_size(net, site), allow_empty=False)
     dose = float(check_doses([dose], "dose")[0])
-    at = net.perturbations([stimulation(site, units, dose)])  # checked like any perturbation
-    if site == "HM.r1":
-        return _r1_added(net, ctx, units, dose)
-    return _resume(net, ctx, site, lambda x: at(site, x))
+    mode = _check_mode(site, mode, np.array([dose]))
+    if site == "SOM.distance":
+        net.perturbations(stimulation(site, units, dose))  # checked like any perturbation
+        value = _som_dose(dose)
+        return _resume(net, ctx, lambda d: _add_columns(d, units, value))
+    levels = clamp_levels(reference or ctx, site, units, dose) if mode == "clamp" else None
+    net.perturbations(stimulation(site, units, dose, mode, levels))
+    drives = {s: (mode, dose if levels is None else levels[s]) for s in HM_STEPS[site]}
+    return _hm_pass(net, ctx, units, drives)
+
+
+def _add_columns(x: np.ndarray, units: np.ndarray, value: float) -> np.ndarray:
+    out = np.array(x, copy=True)
+    out[:, units] += value
+    return out
 
 
 # -- dose-response ---------------------------------------------------------------------------
@@ -271,11 +468,11 @@ def _targets(target: str | Sequence[str] | np.ndarray | None, n: int) -> np.ndar
 
 
 def direct_projection(net: MirrorNetwork, units: Sequence[int] | np.ndarray) -> np.ndarray:
-    """The output-potent projection of one unit of added ``r2`` at each of ``units``: ``(4,)``.
+    """The output-potent projection of one unit of step-2 activation at each of ``units``.
 
-    ``W_td[motor, units].sum(axis=1)``: the change of every motor unit when ``units`` are
-    driven by a dose of 1 at ``HM.r2`` (the direct path; exact, since ``motor = W_td r2``
-    is linear).
+    ``W_td[motor, units].sum(axis=1)``, ``(4,)``: the change of every motor unit when the
+    step-2 activation of every one of ``units`` rises by 1 (exact, since ``motor = W_td r2``
+    is linear in ``r2``; a current raises each unit by ``f(f^-1(r2) + dose) - r2 < 1``).
     """
     units = as_units(units, net.layout.n_hidden, allow_empty=False)
     return net.hm.W_td[net.layout.motor][:, units].sum(axis=1).astype(np.float64)
@@ -307,6 +504,8 @@ def dose_response(
     *,
     target: str | Sequence[str] | np.ndarray | None = None,
     criterion: float = float("nan"),
+    mode: str = "current",
+    reference: Context | None = None,
 ) -> pd.DataFrame:
     """What driving ``units`` at ``site`` with each dose does, measured over ``ctx``.
 
@@ -319,8 +518,10 @@ def dose_response(
     units
         Flat unit indices on the site's sheet (HM: ``row * 32 + col``; SOM likewise).
     doses
-        Increasing stimulation strengths >= 0 (added activation on HM sites; subtracted
-        distance on ``'SOM.distance'``). A dose of 0 is the unstimulated pass.
+        Increasing stimulation strengths >= 0 (see :func:`stimulate`). Every dose is a
+        stimulated pass, dose 0 included: with a current it is the *sham*, the same pass
+        with no current, whose changes should be 0 (up to the rounding of ``f(f^-1(r2))``
+        at step 2).
     site
         One of :data:`STIM_SITES`.
     target
@@ -329,33 +530,35 @@ def dose_response(
     criterion
         Max motor activation from which an action counts as taking place (see
         :func:`action_criterion`); NaN leaves ``action_taken`` NaN.
+    mode, reference
+        As in :func:`stimulate` (``'clamp'``: the doses are quantiles in [0, 1]).
 
     Returns
     -------
     pandas.DataFrame
-        One row per dose: ``context, site, n_units, n_states, n_eligible, dose`` and the
-        :data:`MEASURES`: ``motor_change`` (mean over states of the largest absolute change
-        of a motor unit), ``action_change`` (rate of states whose action differs from the
-        unstimulated one), ``target_rate`` (among the ``n_eligible`` states whose
+        One row per dose: ``context, site, mode, n_units, n_states, n_eligible, dose`` and
+        the :data:`MEASURES`: ``motor_change`` (mean over states of the largest absolute
+        change of a motor unit), ``action_change`` (rate of states whose action differs
+        from the unstimulated one), ``target_rate`` (among the ``n_eligible`` states whose
         unstimulated action is not the target, the rate whose action becomes it; NaN if
         none is eligible), ``winner_change`` (rate of changed SOM winners: the loop),
         ``action_taken`` (rate of states whose max motor activation reaches ``criterion``)
-        and ``predicted_motor_change`` (the direct path's analytic motor change,
-        ``dose * max |W_td[motor, units].sum(1)|``, for ``'HM.r2'``; NaN elsewhere).
+        and ``direct_motor_change`` (mean over states of the direct path's share of the
+        motor change, :class:`Stimulated`'s ``direct``).
     """
     site = check_choice(site, "stimulation site", STIM_SITES)
     units = as_units(units, site_size(net, site), allow_empty=False)
     doses = check_doses(doses)
+    mode = _check_mode(site, mode, doses)
     crit = float(criterion)
     if np.isinf(crit):
         raise ValueError(f"criterion must be finite or NaN, got {criterion!r}")
     base = ctx.unstimulated(net)
     tgt = _targets(target, ctx.n)
     eligible = None if tgt is None else base.action != tgt
-    potent = float(np.abs(direct_projection(net, units)).max()) if site == "HM.r2" else float("nan")
     rows = []
     for dose in doses:
-        out = base if dose == 0 else stimulate(net, ctx, site, units, dose)
+        out = stimulate(net, ctx, site, units, dose, mode=mode, reference=reference)
         changed = out.action != base.action
         if eligible is None or not eligible.any():
             target_rate = float("nan")
@@ -373,15 +576,16 @@ def dose_response(
                     if np.isfinite(crit)
                     else float("nan")
                 ),
-                "predicted_motor_change": float(dose) * potent,
+                "direct_motor_change": float(np.mean(out.direct)),
             }
         )
     frame = pd.DataFrame(rows)
     frame.insert(0, "context", ctx.name)
     frame.insert(1, "site", site)
-    frame.insert(2, "n_units", int(units.size))
-    frame.insert(3, "n_states", ctx.n)
-    frame.insert(4, "n_eligible", 0 if eligible is None else int(eligible.sum()))
+    frame.insert(2, "mode", mode)
+    frame.insert(3, "n_units", int(units.size))
+    frame.insert(4, "n_states", ctx.n)
+    frame.insert(5, "n_eligible", 0 if eligible is None else int(eligible.sum()))
     return frame
 
 
@@ -391,12 +595,15 @@ def electrode_survey(
     site: str,
     doses: Sequence[float] | np.ndarray,
     units: Sequence[int] | np.ndarray | None = None,
+    *,
+    mode: str = "current",
 ) -> pd.DataFrame:
     """Every unit of ``site`` stimulated alone, at each dose, in a one-state context.
 
     A microstimulation map (Graziano et al. 2002): which single sites evoke a movement in
     the resting network. ``ctx`` must hold one state (e.g. :func:`resting_context`); all
-    units of a dose are evaluated in one batch.
+    units of a dose are evaluated in one batch. ``mode`` ``'current'`` or ``'add'`` (a
+    clamp needs a reference range: use :func:`stimulate`).
 
     Returns
     -------
@@ -407,22 +614,28 @@ def electrode_survey(
     """
     site = check_choice(site, "stimulation site", STIM_SITES)
     doses = check_doses(doses)
+    mode = _check_mode(site, mode, doses)
+    if mode == "clamp":
+        raise ValueError("an electrode survey injects current or adds activation, not clamps")
     size = site_size(net, site)
     units = np.arange(size) if units is None else as_units(units, size, allow_empty=False)
     if ctx.n != 1:
         raise ValueError(f"an electrode survey needs a context of one state, got {ctx.n}")
     cols = (net.som if site == "SOM.distance" else net.hm).grid_shape[1]
-    sign = -1.0 if site == "SOM.distance" else 1.0
     base = ctx.unstimulated(net)
     parts = []
     for dose in doses:
-        delta = np.zeros((units.size, size))
-        delta[np.arange(units.size), units] = sign * dose
+        if site == "SOM.distance":
+            delta = np.zeros((units.size, size))
+            delta[np.arange(units.size), units] = _som_dose(dose)
 
-        def add(x: np.ndarray, delta: np.ndarray = delta) -> np.ndarray:
-            return (x + delta).astype(x.dtype)
+            def add(x: np.ndarray, delta: np.ndarray = delta) -> np.ndarray:
+                return (x + delta).astype(x.dtype)
 
-        out = _resume(net, ctx, site, add)
+            out = _resume(net, ctx, add)
+        else:
+            drives = {s: (mode, float(dose)) for s in HM_STEPS[site]}
+            out = _hm_pass(net, ctx, units, drives, mask=np.eye(units.size, dtype=bool))
         parts.append(
             pd.DataFrame(
                 {
@@ -603,82 +816,6 @@ def dose_thresholds(
     return pd.DataFrame(rows)
 
 
-# -- statistics across seeds -----------------------------------------------------------------
-def sign_flip_test(
-    differences: Sequence[float] | np.ndarray, alternative: str = "greater"
-) -> tuple[float, float]:
-    """Exact paired randomisation (sign-flip) test of a mean difference; ``(t, p)``.
-
-    Under the null hypothesis every difference is as likely positive as negative; ``p`` is
-    the share of the ``2^n`` sign patterns whose mean is at least as extreme as the observed
-    one (``alternative='greater'``, ``'less'`` or ``'two-sided'``). Exact and free of any
-    normality assumption, so it stays valid when every seed gives the same value; with
-    ``n`` seeds the smallest attainable p-value is ``2^-n`` (1/32 for 5 seeds). ``t`` is the
-    paired t statistic (``inf`` when all differences are equal and non-zero). Above 20
-    values the p-value is the t distribution's.
-    """
-    check_choice(alternative, "alternative", ("greater", "less", "two-sided"))
-    x = as_float_array(differences, "differences").ravel()
-    n = x.size
-    if n == 0:
-        raise ValueError("differences is empty: need at least one value")
-    mean = float(x.mean())
-    sd = float(x.std(ddof=1)) if n > 1 else float("nan")
-    if n > 1 and sd > 0:
-        t = mean / (sd / np.sqrt(n))
-    else:
-        t = 0.0 if mean == 0 else float(np.sign(mean) * np.inf)
-    if n > 20:
-        res = stats.ttest_1samp(x, 0.0, alternative=alternative)
-        return float(t), float(res.pvalue)
-    signs = np.array(list(itertools.product((1.0, -1.0), repeat=n)))
-    means = (signs * x).mean(axis=1)
-    tol = 1e-12 * max(1.0, float(np.abs(x).max()))
-    if alternative == "greater":
-        p = np.mean(means >= mean - tol)
-    elif alternative == "less":
-        p = np.mean(means <= mean + tol)
-    else:
-        p = np.mean(np.abs(means) >= abs(mean) - tol)
-    return float(t), float(p)
-
-
-def sign_flip_claim(
-    claim: str,
-    test: str,
-    differences: Sequence[float] | np.ndarray,
-    *,
-    effect_size: float,
-    effect_measure: str,
-    alpha: float,
-    alternative: str = "greater",
-) -> dict[str, Any]:
-    """One row of the claims table from per-seed differences (:func:`sign_flip_test`).
-
-    ``differences`` holds one value per seed, oriented so that the claim predicts
-    ``alternative``; NaN values (a seed where the measure is undefined) are dropped. With
-    fewer values than the exact test needs to reach ``alpha`` (5 one-sided at 0.05, 6
-    two-sided) the row says so (``'needs >= N seeds'``) instead of failing.
-    """
-    x = np.asarray(differences, dtype=float).ravel()
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        t = p = float("nan")
-    else:
-        t, p = sign_flip_test(x, alternative)
-    return claim_row(
-        claim,
-        test,
-        statistic=t,
-        p_value=p,
-        effect_size=effect_size,
-        effect_measure=effect_measure,
-        n=x.size,
-        alpha=alpha,
-        min_n=seeds_needed(alpha, 0.5, 2.0 if alternative == "two-sided" else 1.0),
-    )
-
-
 # -- unit sets -------------------------------------------------------------------------------
 def stimulation_sets(
     mirror: Sequence[int] | np.ndarray,
@@ -693,11 +830,13 @@ def stimulation_sets(
     Parameters
     ----------
     mirror
-        Units of class 'mirror'; only those outside every motor field are stimulated (the
-        *visually related* mirror units).
+        Units of class 'mirror'. The paper's "visually related mirror neurons" are those
+        outside every motor field: it places "the decisive influence on the motor action"
+        in the motor units' fields, whose units "correspond to the canonical motor neurons
+        which do not have mirror neuron properties" (section 4).
     canonical
-        Units of class 'motor' (canonical); the canonical set of motor unit ``a`` is the
-        canonical units inside the field of ``a`` (a unit in two fields belongs to both).
+        Units of class 'canonical'; the canonical set of motor unit ``a`` is the canonical
+        units inside the field of ``a`` (a unit in two fields belongs to both).
     fields
         Motor receptive fields, bool ``(4, n_hidden)`` (row ``a`` = the field of
         ``ACTIONS[a]``).
@@ -713,7 +852,8 @@ def stimulation_sets(
         field with canonical units in it), ``'mirror'`` (visually related mirror units
         drawn without replacement, as many as that field's canonical set, ``repeats``
         times), ``'random'`` (any HM units, same sizes), ``'mirror_all'`` (every visually
-        related mirror unit at once, field ``'all'``).
+        related mirror unit at once, field ``'all'``) and, only when some mirror unit lies
+        in a motor field, ``'mirror_class'`` (every mirror unit, field ``'all'``).
     """
     check_rng(rng)
     repeats = check_int(repeats, "repeats")
@@ -730,6 +870,8 @@ def stimulation_sets(
     rows: list[tuple[str, str, str, int, np.ndarray]] = []
     if visual.size:
         rows.append(("mirror_all", "mirror_all", "all", 0, visual))
+    if visual.size < mirror.size:
+        rows.append(("mirror_class", "mirror_class", "all", 0, mirror))
     for a, action in enumerate(ACTIONS):
         group = canonical[fields[a, canonical]]
         if group.size == 0:
@@ -761,14 +903,18 @@ def set_curves(
     *,
     criterion: float = float("nan"),
     targets: Mapping[str, Any] | None = None,
+    mode: str = "current",
+    reference: Context | None = None,
 ) -> pd.DataFrame:
     """:func:`dose_response` of every set of ``sets`` at every site in every context.
 
     ``sets`` is a membership table (``set_id, kind, field, repeat, unit``, as from
     :func:`stimulation_sets`). The target of an HM set is the motor unit it drives most
     (:func:`target_action`) unless ``targets`` maps a context name to a fixed target (one
-    action or one per state of that context). Returns the rows of :func:`dose_response`
-    with ``set_id, kind, field, repeat, target`` in front.
+    action or one per state of that context). ``mode`` and ``reference`` (the clamp
+    levels' context, e.g. the trial states also for the resting network) as in
+    :func:`stimulate`. Returns the rows of :func:`dose_response` with ``set_id, kind,
+    field, repeat, target`` in front.
     """
     need = ["set_id", "kind", "field", "repeat", "unit"]
     check_table(sets, need, "sets")
@@ -783,7 +929,15 @@ def set_curves(
             for name, ctx in contexts.items():
                 target = (targets or {}).get(name, own)
                 frame = dose_response(
-                    net, ctx, units, doses, site, target=target, criterion=criterion
+                    net,
+                    ctx,
+                    units,
+                    doses,
+                    site,
+                    target=target,
+                    criterion=criterion,
+                    mode=mode,
+                    reference=reference,
                 )
                 label = (
                     target

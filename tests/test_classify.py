@@ -1,4 +1,4 @@
-"""Unit classification: mirror / motor (canonical) / visual, congruence, overlap, the claims."""
+"""Unit classification as the field defines it, with ground truth the pooled classifier fails."""
 
 from __future__ import annotations
 
@@ -12,12 +12,7 @@ from mirror_analysis import MirrorNetwork
 from mirror_analysis import classify as C
 from mirror_analysis.encoding import ACTIONS, WORDS, encode_word
 from mirror_analysis.probes import Recording, record
-from mirror_analysis.statistics import (
-    benjamini_hochberg,
-    mantel_haenszel,
-    odds_ratio,
-    one_sample_test,
-)
+from mirror_analysis.statistics import benjamini_hochberg, odds_ratio
 
 F0 = 1.0 / 65.0
 MIRROR = np.arange(0, 30)
@@ -69,7 +64,7 @@ def hand_built() -> MirrorNetwork:
 @pytest.fixture(scope="module")
 def built():
     net = hand_built()
-    trials = toy_pair(3, 300)[1]
+    trials = toy_pair(3, 900)[1]
     return net, record(net, trials, seed=4)
 
 
@@ -78,60 +73,162 @@ def classes(built):
     net, rec = built
     rf = C.motor_receptive_fields(net)
     return pd.concat(
-        [C.classify_units(rec, observation=o, motor_rf=rf) for o in C.OBSERVATIONS],
+        [C.classify_units(rec, motor_rf=rf), C.classify_pooled(rec, motor_rf=rf)],
         ignore_index=True,
     )
 
 
-def test_classifier_recovers_hand_built_classes(classes):
-    vis = classes[classes["observation"] == "vision_only"].set_index("unit")
-    assert list(vis.columns[:5]) == ["seed", "observation", "row", "col", "cls"]
-    assert (vis.loc[MIRROR, "cls"] == "mirror").all()
-    assert (vis.loc[VISUAL, "cls"] == "visual").all()
-    assert (vis.loc[CANONICAL, "cls"] == "motor").all()
-    # suppression is bounded by the baseline f(0) = 1/65 < min_effect: not counted
-    assert (vis.loc[SUPPRESSED, "cls"] == "unmodulated").all()
-    assert (vis.loc[SUPPRESSED, "obs_sign"] == "suppression").all()
-    assert (vis.loc[UNMODULATED, "cls"] == "unmodulated").all()
-    assert (vis.loc[MIRROR, "obs_sign"] == "facilitation").all()
-    assert vis.loc[15, ["row", "col"]].tolist() == [1, 3]
-    assert (vis.loc[MIRROR, "obs_q"] < 0.05).all() and (vis["seed"] == 4).all()
-    assert vis["n_episodes"].iloc[0] == 12
-    # motor fields: exactly the canonical units
-    assert vis.loc[CANONICAL, "in_motor_rf"].all() and vis["in_motor_rf"].sum() == 20
-    assert (
-        vis.loc[CANONICAL[:5], "rf_forward"].all()
-        and not vis.loc[CANONICAL[5:], "rf_forward"].any()
+# -- a hand-built recording with one unit of each kind -------------------------------------------
+EPISODES_PER_WORD, STEPS = 12, 12
+KINDS = {
+    "lift_mirror": "mirror",  # 58 x baseline in every 'lift' episode, execution and observation
+    "scene": "visual",  # answers the scene, in execution only with vision
+    "canonical": "canonical",  # answers the scene and execution without vision
+    "action_observation": "visual",  # answers the observed 'forward', never executes
+    "broad_weak": "visual",  # +0.06 wherever vision is on: the pooled rule calls it mirror
+    "motor": "purely_motor",  # execution with and without vision, nothing else
+    "silent": "unmodulated",
+}
+
+
+def kinds_recording(seed: int = 3) -> Recording:
+    """Trials of 3 words x 12 episodes x 12 steps (actions cycle, every cell has 12 trials)
+    and HM arrays built unit by unit (columns in the order of :data:`KINDS`)."""
+    rng = np.random.default_rng(seed)
+    n = len(WORDS) * EPISODES_PER_WORD * STEPS
+    step = np.arange(n) % STEPS
+    episode = np.arange(n) // STEPS
+    behaviour = np.array(WORDS)[episode % len(WORDS)]
+    action = np.array(ACTIONS)[step % len(ACTIONS)]
+    lift, forward = behaviour == "lift", action == "forward"
+    base = np.full(n, F0)
+    cond = {
+        c: [] for c in ("vision_only", "observation", "execution", "language_only", "motor_only")
+    }
+
+    def unit(vision, observation, execution, dark, motor_only):
+        for c, v in zip(cond, (vision, observation, execution, dark, motor_only), strict=True):
+            cond[c].append(v + rng.uniform(0, 0.002, n))
+
+    unit(
+        base,
+        np.where(lift, 58 * F0, F0),
+        np.where(lift, 58 * F0, F0),
+        np.where(lift, 58 * F0, F0),
+        base,
     )
+    unit(base + 0.5, base + 0.5, base + 0.5, base, base)
+    unit(base + 0.5, base + 0.5, base + 0.5, base + 0.5, base)
+    obs_fwd = np.where(forward, F0 + 0.4, F0)
+    unit(base, obs_fwd, base, base, obs_fwd)
+    unit(base + 0.06, base + 0.06, base + 0.06, base, base)
+    unit(base, base, base + 0.4, base + 0.4, base)
+    unit(base, base, base, base, base)
+    arr = {c: np.stack(v, axis=1).astype(np.float32) for c, v in cond.items()}
+    motor = np.zeros((n, 4), np.float32)
+    motor[np.arange(n), step % 4] = 1.0
+    trials = pd.DataFrame(
+        {
+            "episode": episode,
+            "step": step,
+            "behaviour": behaviour,
+            "vision_x": rng.uniform(0, 33, n),
+            "vision_y": rng.uniform(-30, 30, n),
+            "vision_phi": rng.uniform(-np.pi, np.pi, n),
+            "action": action,
+        }
+    )
+    arrays = {
+        ("vision_only", "HM.r"): arr["vision_only"],
+        ("observation", "HM.r"): arr["observation"],
+        ("motor_only", "HM.r"): arr["motor_only"],
+        ("execution", "HM.r1"): arr["vision_only"],
+        ("execution", "HM.r2"): arr["execution"],
+        ("execution", "motor.output"): motor,
+        ("language_only", "HM.r2"): arr["language_only"],
+        ("null", "HM.r1"): np.full((n, len(KINDS)), F0, np.float32),
+    }
+    return Recording(seed=seed, trials=trials, arrays=arrays, shapes={"HM.r": (1, len(KINDS))})
 
 
-def test_suppression_counts_with_a_small_threshold(built):
-    _, rec = built
-    out = C.classify_units(rec, min_effect=0.01).set_index("unit")
-    assert (out.loc[SUPPRESSED, "cls"] == "mirror").all()
-    assert (out.loc[SUPPRESSED, ["obs_sign", "exe_sign"]] == "suppression").all().all()
-    assert (out.loc[SUPPRESSED, "obs_change"] < 0).all()
+@pytest.fixture(scope="module")
+def kinds():
+    rec = kinds_recording()
+    return rec, C.cell_modulation(rec)
 
 
-def test_motor_input_turns_canonical_units_mirror(classes):
+def test_each_kind_of_unit_is_classed_as_the_field_would(kinds):
+    rec, cells = kinds
+    got = C.classify_units(rec, cells=cells).set_index("unit")["cls"]
+    assert got.tolist() == list(KINDS.values())
+    # the pooled (previous) rule misses the behaviour-selective mirror unit and calls the
+    # broad weak unit a mirror unit: the two failures the field's rule corrects
+    old = C.classify_pooled(rec).set_index("unit")["cls"]
+    names = list(KINDS)
+    assert old[names.index("lift_mirror")] == "unmodulated"
+    assert old[names.index("broad_weak")] == "mirror"
+
+
+def test_cells_are_episodes_per_behaviour_and_action(kinds):
+    rec, cells = kinds
+    assert set(cells["condition"]) == set(C.CONDITION_TESTS)
+    assert (cells["n_trials"] == EPISODES_PER_WORD).all()
+    assert len(cells) == len(C.CONDITION_TESTS) * 12 * len(KINDS)
+    lift = cells[(cells["unit"] == 0) & (cells["condition"] == "execution")].set_index("behaviour")
+    np.testing.assert_allclose(lift.loc["lift", "change"], 57 * F0, atol=0.003)
+    assert (lift.loc["lift", "effect"] == 1.0).all() and (lift.loc["lift", "q"] < 0.05).all()
+    assert (lift.loc["go", "change"].abs() < 0.003).all()
+    np.testing.assert_allclose(cells["q"], benjamini_hochberg(cells["p"].to_numpy()))
+    # the best cell and its effect are reported per unit
+    cls = C.classify_units(rec, cells=cells).set_index("unit")
+    assert cls.loc[0, "execution_best"].startswith("lift:") and cls.loc[0, "execution_cells"] == 4
+    assert cls.loc[3, "observation_increment_best"] == "go:forward" or cls.loc[
+        3, "observation_increment_best"
+    ].endswith(":forward")
+    assert cls.loc[3, "observation_increment_cells"] == 3 and cls.loc[3, "motor_only_modulated"]
+
+
+def test_min_effect_sweep_and_both_denominators(kinds):
+    rec, cells = kinds
+    sweep = C.threshold_sweep(cells, [0.0, 0.05, 0.1, 2.0]).set_index(["min_effect", "cls"])
+    assert sweep.loc[(0.05, "mirror"), "n"] == 1 and sweep.loc[(0.05, "visual"), "n"] == 3
+    # above 0.06 the broad weak unit drops out; nothing survives a change of 2
+    assert sweep.loc[(0.1, "visual"), "n"] == 2
+    assert sweep.loc[(2.0, "unmodulated"), "n"] == len(KINDS)
+    props = C.class_proportions(
+        C.classify_units(rec, cells=cells)[["seed", "definition", "cls"]]
+    ).set_index("cls")
+    assert props.loc["mirror", "fraction"] == pytest.approx(1 / 7)
+    assert props.loc["mirror", "fraction_modulated"] == pytest.approx(1 / 6)
+    assert np.isnan(props.loc["unmodulated", "fraction_modulated"])
+
+
+# -- the hand-built network ----------------------------------------------------------------------
+def test_hand_built_network_classes(classes):
+    field = classes[classes["definition"] == "field"].set_index("unit")
+    assert list(field.columns[:5]) == ["seed", "definition", "row", "col", "cls"]
+    # vision drives the mirror units, the SOM reinstates them, but recognition adds nothing
+    # to vision for them: they are canonical by the field's rule (scene, no increment)
+    assert (field.loc[MIRROR, "cls"] == "canonical").all()
+    # the canonical group answers the motor input: an observation increment, and execution
+    # without vision: mirror units by the field's rule
+    assert (field.loc[CANONICAL, "cls"] == "mirror").all()
+    assert (field.loc[VISUAL, "cls"] == "visual").all()
+    assert (field.loc[UNMODULATED, "cls"] == "unmodulated").all()
+    assert field.loc[15, ["row", "col"]].tolist() == [1, 3]
+    assert field.loc[CANONICAL, "in_motor_rf"].all() and field["in_motor_rf"].sum() == 20
+    prev = classes[classes["definition"] == "previous"].set_index("unit")
+    assert (prev.loc[MIRROR, "cls"] == "mirror").all()
+    assert (prev.loc[CANONICAL, "cls"] == "execution_only").all()
     tr = C.class_transitions(classes).set_index(["before", "after"])["n"]
-    assert tr.sum() == 144
-    assert tr[("motor", "mirror")] >= 10  # the teacher's motor command drives them
-    assert tr[("mirror", "mirror")] == 30 and tr[("visual", "visual")] == 20
-    props = C.class_proportions(classes)
-    vis = props[props["observation"] == "vision_only"].set_index("cls")
-    assert vis.loc["mirror", "n"] == 30
-    assert vis.loc["mirror", "fraction_modulated"] == pytest.approx(30 / 70)
-    mf = C.mirror_fraction(classes).set_index("observation")["mirror_fraction"]
-    assert mf["observation"] > mf["vision_only"]
+    assert tr.sum() == 144 and tr[("execution_only", "mirror")] == 20
 
 
-def test_canonical_units_sit_in_the_motor_fields(classes):
-    enr = C.rf_enrichment(classes).set_index("observation")
-    row = enr.loc["vision_only"]
-    assert (row["a"], row["b"], row["c"], row["d"]) == (20, 0, 0, 50)
-    assert row["odds_ratio"] > 100 and row["p_value"] < 1e-10
-    assert row["frac_cls_in_rf"] == 1.0
+def test_rf_enrichment_counts_per_seed(classes):
+    enr = C.rf_enrichment(classes, "mirror").iloc[0]
+    assert (enr["a"], enr["b"], enr["c"]) == (20, 0, 0)
+    assert enr["odds_ratio"] == pytest.approx(odds_ratio([[20, 0], [0, enr["d"]]]))
+    assert enr["p_value"] < 1e-10 and enr["frac_cls_in_rf"] == 1.0
 
 
 def test_rf_localisation_of_the_motor_input(built):
@@ -159,88 +256,93 @@ def test_motor_receptive_fields_threshold():
             C.motor_receptive_fields(net, level=bad)
 
 
-def test_overlap_index_is_nan_for_constant_units(classes, built):
+def test_overlap_index_is_nan_for_constant_units(built):
     _, rec = built
-    ov = C.overlap_index(rec, "vision_only")
+    ov = C.overlap_index(rec)
     assert np.isnan(ov[UNMODULATED]).all()  # constant in both conditions
     assert np.isnan(ov[VISUAL]).all()  # constant (baseline) in execution
     assert np.all(np.isfinite(ov[MIRROR])) and np.all(np.abs(ov[MIRROR]) <= 1 + 1e-9)
 
 
-def fake_recording(obs: np.ndarray, exe: np.ndarray, actions, produced, episodes) -> Recording:
-    n, u = obs.shape
-    motor = np.zeros((n, 4), dtype=np.float32)
-    motor[np.arange(n), [ACTIONS.index(a) for a in produced]] = 1.0
+# -- congruence against the state-matched null ----------------------------------------------------
+def congruence_recording(state_tuned: bool) -> tuple[Recording, pd.DataFrame]:
+    """Two mirror units over 3 words x 20 episodes x 10 steps.
+
+    The teacher turns 'left' at x < 16 in 'go' and goes 'forward' there in 'pick' (an
+    ambiguous state), 'forward' elsewhere. ``state_tuned``: both units answer x < 16 in
+    observation and execution whatever the action (congruent by the state alone); else
+    they answer the observed / produced 'left' (congruent by the action).
+    """
+    rng = np.random.default_rng(5)
+    n = 3 * 20 * 10
+    episode = np.arange(n) // 10
+    behaviour = np.array(WORDS)[episode % 3]
+    x = rng.uniform(0, 33, n)
+    near = x < 16
+    action = np.where(near & (behaviour == "go"), "left", "forward")
+    action = np.where(near & (behaviour == "lift"), "backward", action)
+    tuned = near if state_tuned else action == "left"
+    resp = np.where(tuned, 0.6, F0)
+    r = np.stack([resp, resp], axis=1) + rng.uniform(0, 0.01, (n, 2))
+    motor = np.zeros((n, 4), np.float32)
+    motor[np.arange(n), [ACTIONS.index(a) for a in action]] = 1.0
     trials = pd.DataFrame(
         {
-            "episode": episodes,
-            "step": np.arange(n),
-            "behaviour": np.array(WORDS)[np.arange(n) % 3],
-            "action": actions,
+            "episode": episode,
+            "step": np.arange(n) % 10,
+            "behaviour": behaviour,
+            "vision_x": x,
+            "vision_y": rng.uniform(-30, 30, n),
+            "vision_phi": rng.uniform(-np.pi, np.pi, n),
+            "action": action,
         }
     )
     arrays = {
-        ("vision_only", "HM.r"): obs.astype(np.float32),
-        ("observation", "HM.r"): obs.astype(np.float32),
-        ("execution", "HM.r1"): obs.astype(np.float32),
-        ("execution", "HM.r2"): exe.astype(np.float32),
+        ("observation", "HM.r"): r.astype(np.float32),
+        ("execution", "HM.r2"): r.astype(np.float32),
         ("execution", "motor.output"): motor,
-        ("null", "HM.r1"): np.full((n, u), F0, dtype=np.float32),
+        ("null", "HM.r1"): np.full((n, 2), F0, np.float32),
     }
-    return Recording(seed=1, trials=trials, arrays=arrays, shapes={"HM.r": (1, u)})
-
-
-def congruence_fixture():
-    """Three units tuned to actions: strictly, broadly and non-congruent by construction."""
-    n = 400
-    actions = np.array(ACTIONS)[np.arange(n) % 4]
-    a = np.arange(n) % 4
-    resp = lambda tuned: np.where(np.isin(a, tuned), 0.6, 0.1)  # noqa: E731
-    obs = np.stack([resp([0]), resp([1, 2]), resp([3])], axis=1)
-    exe = np.stack([resp([0]), resp([2]), resp([1])], axis=1)
-    jitter = np.random.default_rng(1).uniform(0, 0.01, obs.shape)
-    return fake_recording(obs + jitter, exe + jitter, actions, actions, np.arange(n) // 20)
-
-
-def test_congruence_categories_and_chance():
-    rec = congruence_fixture()
-    cls = C.classify_units(rec)
-    assert (cls["cls"] == "mirror").all()
-    cong = C.congruence(rec, cls, by="action").set_index("unit")
-    assert cong["congruence"].tolist() == ["strictly", "broadly", "non-congruent"]
-    assert (
-        cong.loc[1, "obs_effective"] == "backward+right" and cong.loc[1, "exe_effective"] == "right"
+    classes = pd.DataFrame(
+        {
+            "unit": [0, 1],
+            "cls": "mirror",
+            "observation_increment_change": 0.5,
+            "execution_change": 0.5,
+        }
     )
-    assert cong.loc[0, "obs_preferred"] == "forward"
-    counts = C.congruence_counts(rec, cls, n_shuffles=400, rng=np.random.default_rng(0))
-    counts = counts.set_index("category")
-    assert counts["count"].tolist() == [1, 1, 1]
-    # chance: P(strict) = 1/4 for unit 0, 0 for unit 1 (set sizes differ), 1/4 for unit 2
-    assert counts.loc["strictly", "chance_mean"] == pytest.approx(0.5, abs=0.1)
-    assert counts.loc["broadly", "chance_mean"] == pytest.approx(0.5, abs=0.1)
-    assert counts["n_shuffles"].iloc[0] == 400 and counts["n_units"].iloc[0] == 3
-    again = C.congruence_counts(rec, cls, n_shuffles=400, rng=np.random.default_rng(0))
-    pd.testing.assert_frame_equal(counts.reset_index()[again.columns], again)
-    by_word = C.congruence_counts(
-        rec, cls, by="behaviour", n_shuffles=50, rng=np.random.default_rng(0)
-    )
-    assert by_word["n_labels"].iloc[0] == 3
+    return Recording(seed=1, trials=trials, arrays=arrays, shapes={"HM.r": (1, 2)}), classes
 
 
-def test_threshold_sweep_is_monotone(classes):
-    sweep = C.threshold_sweep(classes, [0.0, 0.05, 0.5, 2.0])
-    vis = sweep[sweep["observation"] == "vision_only"].set_index("min_effect")
-    assert vis["n_modulated"].is_monotonic_decreasing
-    assert vis.loc[0.05, "n_modulated"] == 70 and vis.loc[2.0, "n_modulated"] == 0
-    assert np.isnan(vis.loc[2.0, "mirror_fraction"])
+def test_state_matched_null_separates_action_from_state_congruence():
+    for state_tuned in (True, False):
+        rec, classes = congruence_recording(state_tuned)
+        out = C.congruence_counts(rec, classes, n_shuffles=300, rng=np.random.default_rng(0))
+        strict = out[out["category"] == "strictly"].set_index("states")
+        assert strict.loc["all", "count"] == 2  # congruent either way
+        ambiguous = strict.loc["ambiguous"]
+        if state_tuned:
+            # the state explains it: shuffling labels within state bins keeps it congruent
+            assert ambiguous["p_greater"] > 0.05
+        else:
+            assert ambiguous["p_greater"] < 0.05 and ambiguous["null_mean"] < 1
+    again = C.congruence_counts(rec, classes, n_shuffles=300, rng=np.random.default_rng(0))
+    pd.testing.assert_frame_equal(out, again)
+
+
+def test_permute_within_keeps_each_group_s_labels():
+    rng = np.random.default_rng(0)
+    labels, groups = np.arange(12), np.repeat([2, 0, 1], 4)
+    out = C.permute_within(labels, groups, rng)
+    for g in (0, 1, 2):
+        assert sorted(out[groups == g]) == sorted(labels[groups == g])
+    assert not np.array_equal(out, labels)
 
 
 def test_bad_inputs_are_refused(built, classes):
     net, rec = built
-    with pytest.raises(ValueError, match="unknown observation condition 'execution'"):
-        C.classify_units(rec, observation="execution")
     partial = record(net, rec.trials, conditions=["execution", "vision_only"])
-    with pytest.raises(ValueError, match=r"recording lacks \['null/HM.r1'\]"):
+    with pytest.raises(ValueError, match=r"recording lacks \["):
         C.classify_units(partial)
     for alpha in (0.0, 1.0, 1.5, np.nan):
         with pytest.raises(ValueError, match="alpha must lie strictly between 0 and 1"):
@@ -251,21 +353,24 @@ def test_bad_inputs_are_refused(built, classes):
         C.classify_units(rec, motor_rf=np.ones((4, 10), bool))
     with pytest.raises(ValueError, match=r"recording must be a mirror_analysis\.probes\.Recording"):
         C.classify_units({"arrays": {}})
+    with pytest.raises(ValueError, match="unknown condition test 'dark'"):
+        C.cell_modulation(rec, ["dark"])
+    field = classes[classes["definition"] == "field"]
     with pytest.raises(ValueError, match="n_shuffles must be an integer >= 1"):
-        C.congruence_counts(rec, classes, n_shuffles=0, rng=np.random.default_rng(0))
+        C.congruence_counts(rec, field, n_shuffles=0, rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match=r"rng must be a numpy\.random\.Generator"):
-        C.congruence_counts(rec, classes, rng=0)
+        C.congruence_counts(rec, field, rng=0)
     with pytest.raises(ValueError, match="unknown tuning variable 'word'"):
-        C.congruence(rec, classes, by="word")
-    with pytest.raises(ValueError, match="classes lacks columns"):
-        C.congruence(rec, classes[["unit", "cls"]])
+        C.congruence_counts(rec, field, by="word", rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match="classes lacks columns \\['in_motor_rf'\\]"):
         C.rf_enrichment(classes.drop(columns="in_motor_rf"))
     with pytest.raises(ValueError, match="unknown class 'unmodulated'"):
         C.rf_enrichment(classes, cls="unmodulated")
+    with pytest.raises(ValueError, match="cells lack the conditions"):
+        C.classes_from_cells(C.cell_modulation(rec, ["execution"]))
 
 
-def test_modulation_p_values_equal_scipys_wilcoxon():
+def test_modulation_p_values_and_effects_against_scipy():
     rng = np.random.default_rng(4)
     clean = rng.normal(0.02, 0.05, (12, 3))  # no ties or zeros: the exact distribution
     tied = np.round(rng.normal(0.02, 0.05, (70, 3)), 2)  # ties, zeros, 70 > 50: normal approx
@@ -275,28 +380,11 @@ def test_modulation_p_values_equal_scipys_wilcoxon():
             ref = stats.wilcoxon(d[:, j], method=method)
             assert out["p"][j] == pytest.approx(ref.pvalue, rel=1e-12)
             assert out["stat"][j] == pytest.approx(ref.statistic)
-    # a unit whose changes are all zero has nothing to test
+            nz = d[:, j][d[:, j] != 0]
+            ranks = stats.rankdata(np.abs(nz))
+            rb = (ranks[nz > 0].sum() - ranks[nz < 0].sum()) / ranks.sum()
+            assert out["effect"][j] == pytest.approx(rb)
     assert C.modulation(np.zeros((6, 2)))["p"].tolist() == [1.0, 1.0]
-
-
-def test_statistics_helpers():
-    p = np.array([0.01, 0.04, 0.03, np.nan, 0.5])
-    q = benjamini_hochberg(p)
-    np.testing.assert_allclose(q[[0, 1, 2, 4]], [0.04, 0.04 * 4 / 3, 0.04 * 4 / 3, 0.5])
-    assert np.isnan(q[3])
-    with pytest.raises(ValueError, match=r"p_values must lie in \[0, 1\]"):
-        benjamini_hochberg([0.5, 1.5])
-    res = one_sample_test([0.6, 0.7, 0.8], 0.5)
-    assert res["cohens_d"] == pytest.approx(2.0) and res["p_value"] < 0.05 and res["n"] == 3
-    assert np.isnan(one_sample_test([0.7], 0.5)["p_value"])
-    flat = one_sample_test([0.4, 0.4], 0.5, "greater")
-    assert flat["p_value"] == 1.0 and flat["cohens_d"] == -np.inf
-    assert odds_ratio([[4, 1], [2, 8]]) == pytest.approx(16.0)
-    assert odds_ratio([[4, 0], [2, 8]]) == pytest.approx(4.5 * 8.5 / (0.5 * 2.5))
-    mh = mantel_haenszel([[[4, 1], [2, 8]], [[4, 1], [2, 8]]])
-    assert mh["odds_ratio"] == pytest.approx(16.0) and mh["p_greater"] < 0.05 and mh["k"] == 2
-    with pytest.raises(ValueError, match="tables must have shape"):
-        mantel_haenszel([[1, 2], [3, 4]])
 
 
 def test_plots_return_figures(classes, built):
@@ -307,14 +395,15 @@ def test_plots_return_figures(classes, built):
     from matplotlib.figure import Figure
 
     from mirror_analysis.plots.units import (
+        ALL_CLASSES,
         plot_class_map,
         plot_class_proportions,
         plot_congruence,
         plot_overlap,
     )
 
-    _, rec = built
-    counts = C.congruence_counts(rec, classes, n_shuffles=20, rng=np.random.default_rng(0))
+    rec, cl = congruence_recording(False)
+    counts = C.congruence_counts(rec, cl, n_shuffles=20, rng=np.random.default_rng(0))
     figs = [
         plot_class_map(classes),
         plot_class_proportions(C.class_proportions(classes)),
@@ -322,12 +411,10 @@ def test_plots_return_figures(classes, built):
         plot_congruence(counts),
     ]
     assert all(isinstance(f, Figure) for f in figs)
-    assert len(figs[0].axes) == 2  # two observations x one seed
-    # the map shows the classes at their sheet positions
+    assert len(figs[0].axes) == 2  # two definitions x one seed
     image = figs[0].axes[0].images[0].get_array()
-    assert image[0, 0] == C.CLASSES.index("mirror") and image[11, 11] == C.CLASSES.index(
-        "unmodulated"
-    )
+    assert image[0, 0] == ALL_CLASSES.index("canonical")
+    assert image[11, 11] == ALL_CLASSES.index("unmodulated")
     for f in figs:
         plt.close(f)
     with pytest.raises(ValueError, match="data lacks columns"):
@@ -351,16 +438,12 @@ def test_probe_units_experiment_end_to_end(built, tmp_path):
             frames.setdefault(name, []).append(frame)
     frames = {k: pd.concat(v, ignore_index=True) for k, v in frames.items()}
     findings = probe_units.section(Report(tmp_path / "report"), frames)
-    claims = findings["claims_probe_units"]
-    keys = ["claim", "test", "statistic", "p_value", "effect_size", "effect_measure", "n", "result"]
-    assert all(list(c) == keys for c in claims) and len(claims) == 4
-    # the hand-built sheet has 30 mirror units of 70 modulated: not 'most'
-    assert claims[0]["claim"].startswith("most neurons display mirror neuron properties")
-    assert claims[0]["result"] == "fail" and claims[0]["effect_size"] == -np.inf
+    values = pd.DataFrame(findings["claim_values_probe_units"]).set_index(["claim", "seed"])
+    # 20 mirror units of the 30 canonical + 20 visual + 20 mirror modulated ones
+    assert values.loc[("most_mirror", 0), "value"] == pytest.approx(20 / 70)
+    assert values.loc[("rf_localisation", 1), "value"] == pytest.approx(np.log2(144 / 5))
+    # canonical units (the vision-driven sheet) all lie outside the motor fields
+    assert values.loc[("rf_canonical", 0), "value"] < 0
     text = (tmp_path / "report" / "probe_units.md").read_text()
-    assert "is not supported" in text and "0.429" in text
-    assert claims[2]["claim"].startswith("differences in HM activation")
-    assert claims[2]["result"] == "pass"
-    assert claims[2]["effect_size"] == pytest.approx(144 / 5)
-    assert claims[3]["result"] == "pass" and claims[3]["effect_size"] > 10
+    assert "tested over seeds in the claims table" in text
     assert (tmp_path / "report" / "figures" / "probe_units_map.png").exists()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -23,7 +25,7 @@ from mirror_analysis.experiments import (
     worst_unit_agreement,
 )
 from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
-from mirror_analysis.statistics import CLAIM_COLUMNS, bootstrap_ci
+from mirror_analysis.statistics import bootstrap_ci, summarise
 
 HAND = hand_table1_steps()
 
@@ -219,11 +221,72 @@ def test_bad_input_is_refused(rng):
         pool_over_seeds(steps, "value", ["behaviour"], 10, rng)
 
 
+# -- Table 1's cells, intervals ---------------------------------------------------------------
+def test_cell_rates_and_most_failing_values_by_hand():
+    from analyses.probe_errors import cell_rates, most_failing_values
+
+    conf = action_confusion(HAND.assign(seed=0), by=["seed"])
+    cells = cell_rates(conf).set_index(["behaviour", "unit", "sign"])
+    # 'go': 6 steps; forward -> left twice (forward '-' 2, left '+' 2), left -> forward once
+    assert cells.loc[("go", "forward", "-"), "count"] == 2
+    assert cells.loc[("go", "forward", "+"), "count"] == 1
+    assert cells.loc[("go", "left", "-"), "count"] == 1
+    assert cells.loc[("go", "left", "+"), "count"] == 2
+    assert cells.loc[("go", "right", "-"), "count"] == 0
+    assert cells.loc[("go", "forward", "-"), "per_1000"] == pytest.approx(2000 / 6)
+    ref = table1_counts(HAND).set_index("behaviour")
+    for (word, unit, sign), row in cells.iterrows():
+        assert row["count"] == ref.loc[word, f"{'minus' if sign == '-' else 'plus'}_{unit}"]
+    values = most_failing_values(conf.assign(lesion="intact")).set_index("claim")["value"]
+    # 'go', forward '-': 2 of 6 steps, the other seven cells hold 1 + 1 + 2 = 4 errors
+    assert values["table1_most_failing_go"] == pytest.approx(1000 * (2 / 6 - 4 / 6 / 7))
+    # 'pick', right '-': 1 of 3; others: left '-' 1, backward '+' 2
+    assert values["table1_most_failing_pick"] == pytest.approx(1000 * (1 / 3 - 3 / 3 / 7))
+    # 'lift' makes no error: no cell fails more than another
+    assert values["table1_most_failing_lift"] == 0.0
+
+
+def test_wilson_interval_matches_scipy_and_stays_in_range():
+    from scipy import stats
+
+    from analyses.probe_errors import wilson_interval
+
+    k, n = np.array([0, 3, 146, 1000]), np.array([1000, 10, 1000, 1000])
+    low, high = wilson_interval(k, n)
+    for i in range(k.size):
+        ci = stats.binomtest(int(k[i]), int(n[i])).proportion_ci(method="wilson")
+        assert (low[i], high[i]) == pytest.approx((ci.low, ci.high))
+    assert low[0] == 0.0 and high[0] > 0.0 and high[-1] == 1.0 and low[-1] < 1.0
+    with pytest.raises(ValueError, match="0 <= errors <= steps"):
+        wilson_interval([5], [4])
+
+
+def test_summary_over_seeds_is_student_t_or_bounded():
+    from analyses.table1 import summarise_over_seeds
+
+    frame = pd.DataFrame(
+        {
+            "seed": [0, 1, 2, 0, 1, 2, 0],
+            "behaviour": ["go"] * 3 + ["pick"] * 3 + ["lift"],
+            "rate": [0.97, 0.99, 1.0, 0.2, 0.3, np.nan, np.nan],
+        }
+    )
+    t = summarise_over_seeds(frame, "rate", ["behaviour"]).set_index("behaviour")
+    ref = summarise(frame.dropna(), "rate", ["behaviour"]).set_index("behaviour")
+    pd.testing.assert_frame_equal(t.loc[["go", "pick"]], ref.loc[["go", "pick"]])
+    assert t.loc["go", "ci_high"] > 1.0  # why rates need the bounded interval
+    assert np.isnan(t.loc["lift", "mean"]) and t.loc["lift", "n"] == 0
+    b = summarise_over_seeds(frame, "rate", ["behaviour"], bounds=(0, 1)).set_index("behaviour")
+    assert b.loc["go", "mean"] == pytest.approx(t.loc["go", "mean"])
+    assert 0 < b.loc["go", "ci_low"] < b.loc["go", "mean"] < b.loc["go", "ci_high"] < 1
+    assert b.loc["pick", "n"] == 2 and np.isnan(b.loc["lift", "mean"])
+
+
 # -- the report section -----------------------------------------------------------------------
-def test_probe_errors_section_tables_and_braces_claims(tmp_path):
+def test_probe_errors_section_tables_and_claim_values(tmp_path):
     from conftest import tiny_network_config, toy_pair
 
-    from analyses import probe_errors
+    from analyses import probe_errors, registry
     from analyses.report import Report
     from mirror_analysis import MirrorNetwork
     from mirror_analysis import lesions as L
@@ -246,17 +309,27 @@ def test_probe_errors_section_tables_and_braces_claims(tmp_path):
         for key, frame in zip(probe_errors.FRAMES, (t_err, t_conf, r_err, r_conf), strict=True):
             per_seed[key].append(frame)
     frames = {f"probe_errors_{k}": pd.concat(v, ignore_index=True) for k, v in per_seed.items()}
-    frames["probe_errors_settings"] = pd.DataFrame({"seed": [0, 1], "n_bootstrap": [100, 100]})
+    frames["probe_errors_settings"] = pd.DataFrame({"seed": [0, 1], "n_bootstrap": 100})
     findings = probe_errors.section(Report(tmp_path), frames)
-    claims = findings["claims_probe_errors"]
-    assert [c["claim"].split("'")[1] for c in claims] == list(PAPER_TABLE1)
-    for row in claims:
-        assert list(row) == list(CLAIM_COLUMNS)
-        assert row["n"] == 2 and row["result"] in ("pass", "fail")
-        assert 0.0 <= row["p_value"] <= 1.0
+    assert "claims_probe_errors" not in findings
+    values = pd.DataFrame(findings["claim_values_probe_errors"])
+    assert set(values["claim"]) == set(registry.section_keys("probe_errors"))
+    assert sorted(values["seed"].unique()) == [0, 1] and len(values) == 6
     table = pd.DataFrame(findings["probe_errors_table1"])
     assert table["behaviour"].tolist() == list(WORDS)
     assert (table["paper_errors"] == [PAPER_TABLE1[w][0] for w in WORDS]).all()
+    # the Table 1 section's interval: Student-t over the seeds' errors per 1000 steps
+    intact = frames["probe_errors_table1"]
+    intact = intact[intact["lesion"] == "intact"]
+    ref = summarise(intact, "errors_per_1000", ["behaviour"]).set_index("behaviour")
+    got = table.set_index("behaviour")
+    for col, ref_col in (("errors_per_1000", "mean"), ("ci_low", "ci_low"), ("ci_high", "ci_high")):
+        np.testing.assert_allclose(got[col], ref.loc[got.index, ref_col])
+    lesioned = pd.DataFrame(findings["probe_errors_lesions"])
+    assert set(lesioned["lesion"]) == {"intact", "motor"}
     text = (tmp_path / "probe_errors.md").read_text()
     assert "Table 1's braces column" in text and "'motor' lesion" in text
+    # the section gives effects; passing or failing is the claims table's (Holm) verdict
+    assert "claims table" in text and re.search(r"\bpass(es|ed)?\b", text) is None
+    assert "Wilson" in text
     assert (tmp_path / "figures" / "probe_errors_actions_lesions.png").exists()

@@ -20,8 +20,10 @@ from mirror_analysis.population import (
     condition_rdms,
     cross_decoding,
     episode_folds,
+    partial_spearman,
     rdm_similarity,
     subspace_alignment,
+    vision_codes,
 )
 from mirror_analysis.probes import Recording, record
 
@@ -180,12 +182,17 @@ def test_same_rng_gives_identical_results(identical):
 def test_rsa_of_identical_conditions_is_one_and_significant(identical):
     rdms = condition_rdms(identical, min_steps=3)
     cells = rdms["n_cells"].iloc[0]
-    assert cells >= 6 and len(rdms) == 3 * cells * cells
+    # a response and a vision-code RDM per condition, every ordered cell pair
+    assert cells >= 6 and len(rdms) == 3 * 2 * cells * cells
+    assert set(rdms["pattern"]) == {"response", "vision"}
     assert np.allclose(rdms[rdms["cell_a"] == rdms["cell_b"]]["dissimilarity"], 0.0)
     sim = rdm_similarity(rdms, n_permutations=300, rng=np.random.default_rng(6))
     assert len(sim) == 3
     assert np.allclose(sim["spearman"], 1.0) and (sim["p_value"] < 0.02).all()
     assert (sim["null_mean"].abs() < 0.2).all()
+    # every step sees the same scene: a constant vision RDM partials out nothing
+    assert np.allclose(sim["partial_spearman"], 1.0)
+    assert sim["vision_a"].isna().all()
 
 
 def test_rsa_null_of_unrelated_rdms(disjoint):
@@ -197,6 +204,122 @@ def test_rsa_null_of_unrelated_rdms(disjoint):
     rdms = condition_rdms(rec, conditions=["observation", "execution"], min_steps=3)
     sim = rdm_similarity(rdms, n_permutations=300, rng=rng).iloc[0]
     assert sim["p_value"] > 0.01
+
+
+def test_partial_spearman_by_hand():
+    x = np.array([3.0, 1.0, 4.0, 1.5, 5.0, 9.0, 2.0, 6.0])
+    y = np.array([2.0, 7.0, 1.0, 8.0, 2.5, 8.5, 1.8, 2.8])
+    z = np.array([1.0, 4.0, 2.0, 8.0, 5.0, 7.0, 3.0, 6.0])
+    w = np.array([0.5, 0.1, 0.9, 0.3, 0.7, 0.2, 0.8, 0.4])
+
+    def ranks(v):  # no ties in these vectors
+        return np.argsort(np.argsort(v)).astype(float) + 1.0
+
+    def residual(v, covs):
+        design = np.column_stack([np.ones(v.size), *covs])
+        return v - design @ np.linalg.solve(design.T @ design, design.T @ v)
+
+    rx, ry, rz, rw = ranks(x), ranks(y), ranks(z), ranks(w)
+    one = np.corrcoef(residual(rx, [rz]), residual(ry, [rz]))[0, 1]
+    assert partial_spearman(x, y, z) == pytest.approx(one)
+    # the textbook formula with one covariate
+    r = np.corrcoef([rx, ry, rz])
+    formula = (r[0, 1] - r[0, 2] * r[1, 2]) / np.sqrt((1 - r[0, 2] ** 2) * (1 - r[1, 2] ** 2))
+    assert one == pytest.approx(formula)
+    two = np.corrcoef(residual(rx, [rz, rw]), residual(ry, [rz, rw]))[0, 1]
+    assert partial_spearman(x, y, np.stack([z, w])) == pytest.approx(two)
+    assert abs(two - one) > 0.01  # the second covariate matters here
+    # a monotone transform changes nothing (ranks); x explained by z: undefined
+    assert partial_spearman(np.exp(x), y**3, z) == pytest.approx(one)
+    assert np.isnan(partial_spearman(2 * z + 1, y, z))
+    with pytest.raises(ValueError, match="same length"):
+        partial_spearman(x, y[:-1], z)
+
+
+def _scene_trials(seed: int) -> pd.DataFrame:
+    """Trials whose scene (x, y, phi) depends on the (behaviour, action) cell, with jitter."""
+    trials = make_trials()
+    rng = np.random.default_rng(seed)
+    centres = {
+        (b, a): (rng.uniform(3, 30), rng.uniform(-30, 30), rng.uniform(-3, 3))
+        for b in WORDS
+        for a in ACTIONS
+    }
+    c = np.array([centres[k] for k in zip(trials["behaviour"], trials["action"], strict=True)])
+    jitter = rng.normal(0, 1, c.shape) * [1.0, 1.0, 0.1]
+    x, y, phi = (c + jitter).T
+    return trials.assign(vision_x=x, vision_y=y, vision_phi=phi)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_partial_rsa_removes_what_only_the_shared_scene_explains(seed):
+    """Both conditions carry the vision code plus a private cell code each: their raw RDMs
+    agree (rho ~ 1) only because they see the same scenes, and the partial correlation with
+    the vision RDM partialled out is near 0. A cell code shared by both keeps it high."""
+    trials = _scene_trials(seed)
+    rng = np.random.default_rng(100 + seed)
+    vision = vision_codes(Recording(0, trials, {}))
+    cell = np.array(
+        [
+            WORDS.index(b) * 4 + ACTIONS.index(a)
+            for b, a in zip(trials["behaviour"], trials["action"], strict=True)
+        ]
+    )
+
+    def condition(shared: np.ndarray | None) -> np.ndarray:
+        private = 0.3 * rng.normal(0, 1, (12, 40))[cell] + 0.3 * rng.normal(0, 1, (cell.size, 40))
+        parts = [vision, private] + ([shared] if shared is not None else [])
+        return np.concatenate(parts, axis=1)
+
+    result = {}
+    for name, shared in (("scene", None), ("shared", 0.6 * rng.normal(0, 1, (12, 40))[cell])):
+        obs, exe = condition(shared), condition(shared)
+        rec = make_recording(obs, exe, obs, trials)
+        rdms = condition_rdms(rec, conditions=["execution", "observation"], min_steps=3)
+        result[name] = rdm_similarity(rdms, n_permutations=100, rng=rng).iloc[0]
+    for row in result.values():
+        assert row["spearman"] > 0.9 and row["p_value"] < 0.05
+        assert row["vision_a"] > 0.9 and row["vision_b"] > 0.9
+    assert abs(result["scene"]["partial_spearman"]) < 0.4
+    assert result["shared"]["partial_spearman"] > 0.7
+
+
+def test_population_claim_values_and_bounded_rsa_summary():
+    from analyses import probe_population, registry
+
+    rows = []
+    for seed, (rho, partial) in enumerate([(0.99, 0.10), (0.97, 0.30), (1.0, 0.25)]):
+        for area in ("HM", "SOM"):
+            rows.append(
+                {
+                    "seed": seed,
+                    "area": area,
+                    "condition_a": "execution",
+                    "condition_b": "observation",
+                    "spearman": rho if area == "HM" else rho - 0.5,
+                    "null_mean": 0.05,
+                    "null_q95": 0.4,
+                    "p_value": 0.01,
+                    "partial_spearman": partial if area == "HM" else np.nan,
+                    "vision_a": 0.98,
+                    "vision_b": 0.99,
+                    "n_cells": 10,
+                }
+            )
+        rows.append({**rows[-2], "condition_b": "vision_only", "partial_spearman": 0.9})
+    rsa = pd.DataFrame(rows)
+    values = probe_population.claim_values(rsa).set_index(["claim", "seed"])["value"]
+    assert values[("rsa_hm", 1)] == pytest.approx(0.30)  # the partial rho, not the raw one
+    assert values[("rsa_hm_raw", 1)] == pytest.approx(0.97 - 0.05)
+    assert np.isnan(values[("rsa_som", 0)])
+    assert len(registry.section_values("probe_population", values.reset_index())) == 9
+    table = probe_population.rsa_summary(rsa).set_index(["area", "condition_b"])
+    hm = table.loc[("HM", "observation")]
+    # rho near 1 over three seeds: a Student-t interval would pass 1, this one cannot
+    assert hm["spearman"] == pytest.approx((0.99 + 0.97 + 1.0) / 3)
+    assert -1 <= hm["spearman_low"] < hm["spearman"] < hm["spearman_high"] <= 1
+    assert table.loc[("SOM", "observation"), "n_seeds"] == 3
+    assert np.isnan(table.loc[("SOM", "observation"), "partial_spearman"])
 
 
 # -- subspace alignment ---------------------------------------------------------------------
@@ -239,7 +362,10 @@ def test_population_analyses_run_on_a_trained_network():
     al = subspace_alignment(rec, n_components=5, n_permutations=50, rng=rng)
     assert al["alignment"].between(0, 1 + 1e-9).all() and sim["spearman"].between(-1, 1).all()
     assert isinstance(plot_decoding(dec, area="HM"), Figure)
-    assert isinstance(plot_rdms(rdms), Figure)
+    fig = plot_rdms(rdms)
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert titles == ["execution", "observation", "vision_only", "vision code (execution cells)"]
+    assert len(plot_rdms(rdms, vision=None).axes) == 3 + 1  # three panels and a colour bar
     assert isinstance(plot_alignment(al), Figure)
 
 
@@ -263,8 +389,12 @@ def test_bad_inputs_are_refused_with_clear_errors(identical):
         cross_decoding(identical, targets=["colour"], rng=rng)
     with pytest.raises(ValueError, match="an RDM comparison needs at least 3"):
         condition_rdms(identical, min_steps=1000)
+    rdms = condition_rdms(identical, min_steps=3)
     with pytest.raises(ValueError, match="rdms must hold one seed and one area"):
-        rdms = condition_rdms(identical, min_steps=3)
         rdm_similarity(pd.concat([rdms, rdms.assign(seed=4)]), rng=rng)
+    with pytest.raises(ValueError, match="has RDMs of patterns \\['response'\\]"):
+        rdm_similarity(rdms[rdms["pattern"] == "response"], rng=rng)
+    with pytest.raises(ValueError, match="lack the vision state columns"):
+        condition_rdms(Recording(0, identical.trials.drop(columns="vision_x"), identical.arrays))
     with pytest.raises(ValueError, match="data lacks columns"):
         plot_decoding(pd.DataFrame({"accuracy": [0.5]}))

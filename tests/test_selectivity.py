@@ -21,14 +21,13 @@ from mirror_analysis.selectivity import (
     action_topography,
     anova_by_label,
     behaviour_purity_test,
-    seed_claim,
+    episode_label_means,
     som_preferences,
     som_quality,
     step_labels,
     unit_selectivity,
     winner_stability,
 )
-from mirror_analysis.statistics import CLAIM_COLUMNS
 
 BASE = 1.0 / 65.0
 
@@ -126,10 +125,73 @@ def test_action_labels_are_seen_in_observation_and_produced_in_execution(hand):
     unit3 = sel[sel["unit"] == 3].set_index("condition")
     assert unit3.loc["observation", "preferred"] == "left"
     assert unit3.loc["execution", "preferred"] == "right"
-    assert unit3.loc["execution", "n"] == len(hand.trials)  # actions over steps
+    # actions over (episode, action) means: the produced actions cycle in runs of 2 steps,
+    # the teacher's in runs of 3 (all 4 in each 10-step episode)
+    episode = hand.trials["episode"].to_numpy()
+    produced = step_labels(hand, "execution", "action")
+    assert unit3.loc["execution", "n"] == len(set(zip(episode, produced, strict=True)))
+    assert unit3.loc["observation", "n"] == 12 * 4
     produced = step_labels(hand, "execution", "action")
     assert list(produced[:4]) == ["forward", "forward", "backward", "backward"]
     assert list(step_labels(hand, "observation", "action")) == list(hand.trials["action"])
+
+
+def test_episode_label_means_by_hand():
+    X = np.array([[1.0, 0.0], [3.0, 2.0], [5.0, 4.0], [7.0, 6.0], [9.0, 8.0]])
+    episode = np.array([0, 0, 0, 1, 1])
+    codes = np.array([2, 2, 0, 2, 2])
+    means, cell_codes = episode_label_means(X, episode, codes, 4)
+    # cells (episode 0, code 0), (0, 2), (1, 2), in that order
+    np.testing.assert_allclose(means, [[5.0, 4.0], [2.0, 1.0], [8.0, 7.0]])
+    assert cell_codes.tolist() == [0, 2, 2]
+    with pytest.raises(ValueError, match="one entry per step"):
+        episode_label_means(X, episode[:4], codes, 4)
+
+
+def autocorrelated_recording(seed: int, effect: float, n_units: int = 20) -> Recording:
+    """Observation activity with no action effect except on unit 0, but with a strong
+    episode effect: each unit has its own offset per episode and an AR(1) drift (0.95), and
+    every episode shows two actions in two halves. Steps of an episode are far from
+    independent replicates of its actions."""
+    rng = np.random.default_rng(seed)
+    rows, episode = [], 0
+    for _ in range(8):
+        for behaviour in WORDS:
+            first, second = rng.choice(4, 2, replace=False)
+            for step in range(30):
+                action = ACTIONS[first if step < 15 else second]
+                rows.append((episode, step, behaviour, 0.0, 0.0, 0.0, action))
+            episode += 1
+    trials = pd.DataFrame(
+        rows,
+        columns=["episode", "step", "behaviour", "vision_x", "vision_y", "vision_phi", "action"],
+    )
+    n = len(trials)
+    offset = rng.normal(0, 1, (episode, n_units))[trials["episode"].to_numpy()]
+    drift = np.zeros((n, n_units))
+    for i in range(1, n):
+        drift[i] = 0.95 * drift[i - 1] + rng.normal(0, 0.1, n_units)
+    X = BASE + 0.5 + 0.2 * offset + 0.2 * drift
+    X[:, 0] += effect * (trials["action"] == "left").to_numpy()
+    rec = make_recording(trials, n_hm=n_units)
+    rec.arrays[("observation", "HM.r")] = X.astype(np.float32)
+    return rec
+
+
+def test_action_anova_on_episode_means_is_not_fooled_by_autocorrelated_steps():
+    rec = autocorrelated_recording(0, effect=0.5)
+    X = rec.arrays[("observation", "HM.r")].astype(np.float64)
+    codes = np.array([ACTIONS.index(a) for a in rec.trials["action"]])
+    step_p = anova_by_label(X, codes, 4)["p_value"][1:]
+    # the step-level F test counts 720 autocorrelated steps as replicates: tiny p
+    assert np.median(step_p) < 1e-3
+    sel = unit_selectivity(rec, "HM", conditions=["observation"], labels=["action"])
+    sel = sel.set_index("unit")
+    p = sel["p_value"].to_numpy()[1:]
+    assert (sel["n"] == 24 * 2).all()  # one value per (episode, action)
+    assert np.median(p) > 0.2 and np.mean(p < 0.01) <= 0.1
+    # a real action effect is still found on episode means
+    assert sel.loc[0, "p_value"] < 1e-3 and sel.loc[0, "preferred"] == "left"
 
 
 def test_anova_matches_scipy_and_handles_absent_levels():
@@ -219,26 +281,37 @@ def test_topography_detects_a_smooth_map_and_not_a_random_one():
     assert whole.set_index("units").loc["all", "p_value"] < 0.01
 
 
-def test_seed_claim_t_test_and_single_seed_fallback():
-    per_seed = pd.DataFrame(
+def test_claim_values_are_the_excess_over_the_null_per_seed():
+    from analyses import probe_selectivity, registry
+
+    purity = pd.DataFrame(
         {
-            "seed": range(5),
-            "observed": [0.9, 0.95, 0.92, 0.97, 0.93],
-            "null_mean": [0.5, 0.52, 0.49, 0.51, 0.5],
-            "p_value": 0.001,
-            "z": 9.0,
+            "seed": [0, 0, 1, 1],
+            "condition": ["execution", "observation"] * 2,
+            "observed": [1.0, 0.9, 0.95, 0.7],
+            "null_mean": [0.8, 0.8, 0.75, 0.72],
         }
     )
-    row = seed_claim(per_seed, "claim", "excess")
-    assert set(row) == set(CLAIM_COLUMNS)
-    assert row["result"] == "pass" and row["n"] == 5 and row["effect_measure"] == "Cohen's d"
-    worse = per_seed.assign(observed=per_seed["null_mean"] - 0.01)
-    assert seed_claim(worse, "claim", "excess")["result"] == "fail"
-    one = seed_claim(per_seed.iloc[:1], "claim", "excess")
-    assert one["n"] == 1 and one["effect_measure"] == "permutation z"
-    assert one["p_value"] == pytest.approx(0.001)
-    with pytest.raises(ValueError, match="one row per seed"):
-        seed_claim(pd.concat([per_seed, per_seed]), "claim", "excess")
+    topography = pd.DataFrame(
+        {
+            "seed": [0, 0, 0, 1],
+            "condition": ["execution", "execution", "observation", "execution"],
+            "units": ["all", "go", "all", "all"],
+            "observed": [0.9, 0.2, 0.1, np.nan],  # seed 1: one labelled unit, undefined
+            "null_mean": [0.5, 0.1, 0.0, np.nan],
+        }
+    )
+    values = probe_selectivity.claim_values(purity, topography)
+    got = values.set_index(["claim", "seed"])["value"]
+    assert got[("som_bindings", 0)] == pytest.approx(0.2)
+    assert got[("som_bindings", 1)] == pytest.approx(0.2)
+    assert got[("som_bindings_observation", 1)] == pytest.approx(-0.02)
+    assert got[("som_topography", 0)] == pytest.approx(0.4)  # execution, all units only
+    assert np.isnan(got[("som_topography", 1)])
+    rows = registry.section_values("probe_selectivity", values)
+    assert len(rows) == 6 and {r["claim"] for r in rows} == set(
+        registry.section_keys("probe_selectivity")
+    )
 
 
 # -- on a trained network -----------------------------------------------------------------

@@ -179,6 +179,122 @@ def plot_class_lesions(
     return fig
 
 
+#: How each kind of set lesion is drawn in :func:`plot_dissociation`.
+KIND_STYLES = {
+    "class": ("the whole set", "0.15", "-", "o"),
+    "random": ("size-matched random sets", "0.6", "--", "s"),
+    "matched": ("random subsets, size-matched to the other class", "tab:red", ":", "^"),
+}
+
+
+def plot_dissociation(data: pd.DataFrame) -> Figure:
+    """The class x test interaction of set lesions: deficits in both tests, one panel per set.
+
+    Parameters
+    ----------
+    data
+        :func:`mirror_analysis.lesions.lesion_deficits` output (``kind, lesion,
+        performance_deficit, recognition_deficit``; ``seed`` optional).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Per set: the deficit (0 intact, 1 chance) in performance and in recognition after
+        lesioning the whole set, after size-matched random sets and, where drawn, after
+        random subsets of the set (mean over seeds, random draws averaged per seed first;
+        95 % t intervals). Crossing lines are a double dissociation.
+    """
+    need = ["kind", "lesion", "performance_deficit", "recognition_deficit"]
+    frame = _with_seed(check_table(data, need))
+    lesions = list(dict.fromkeys(frame.loc[frame["kind"] == "class", "lesion"]))
+    if not lesions:
+        raise ValueError("data has no rows of kind 'class': nothing to draw")
+    long = frame.melt(
+        id_vars=["seed", "kind", "lesion"],
+        value_vars=["performance_deficit", "recognition_deficit"],
+        var_name="test",
+        value_name="deficit",
+    ).dropna(subset=["deficit"])
+    long["test"] = long["test"].str.replace("_deficit", "", regex=False)
+    per_seed = long.groupby(["seed", "kind", "lesion", "test"], sort=False)["deficit"].mean()
+    summary = summarise(per_seed.reset_index(), "deficit", ["lesion", "kind", "test"])
+    fig, axes = plt.subplots(
+        1, len(lesions), figsize=(3.3 * len(lesions) + 0.6, 3.6), squeeze=False, sharey=True
+    )
+    x = np.arange(len(TESTS))
+    for ax, lesion in zip(axes[0], lesions, strict=True):
+        part = summary[summary["lesion"] == lesion]
+        for kind, (label, colour, style, marker) in KIND_STYLES.items():
+            rows = part[part["kind"] == kind].set_index("test").reindex(list(TESTS))
+            if rows["mean"].isna().all():
+                continue
+            mean = rows["mean"].to_numpy(float)
+            low = (rows["mean"] - rows["ci_low"]).fillna(0.0).to_numpy(float)
+            high = (rows["ci_high"] - rows["mean"]).fillna(0.0).to_numpy(float)
+            ax.errorbar(
+                x,
+                mean,
+                yerr=[low, high],
+                color=colour,
+                ls=style,
+                marker=marker,
+                capsize=3,
+                label=label,
+            )
+        ax.axhline(0.0, color="tab:blue", lw=0.8, ls="--")
+        ax.axhline(1.0, color="k", lw=0.8, ls=":")
+        ax.set_xticks(x)
+        ax.set_xticklabels(list(TESTS))
+        ax.set_xlim(-0.4, len(TESTS) - 0.6)
+        ax.set_title(str(lesion), fontsize=9)
+    axes[0][0].set_ylabel("deficit (0 intact, 1 chance)")
+    axes[0][0].legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def plot_field_lesions(data: pd.DataFrame, *, value: str = "deficit") -> Figure:
+    """The 4 x 4 table of receptive-field lesions as a heat map (mean over seeds).
+
+    Parameters
+    ----------
+    data
+        :func:`mirror_analysis.lesions.action_deficits` output (``field, action,
+        deficit``; ``seed`` optional): rows are the lesioned motor unit's field, columns the
+        teacher's action whose errors per 1000 steps changed.
+    value
+        The column to show.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A diverging map centred on 0 (no change from intact), annotated with the means.
+    """
+    frame = check_table(data, ["field", "action", value])
+    wide = frame.pivot_table(index="field", columns="action", values=value, aggfunc="mean")
+    wide = wide.reindex(index=list(ACTIONS), columns=list(ACTIONS))
+    cells = np.abs(wide.to_numpy(float))
+    top = float(np.nanmax(cells)) if np.isfinite(cells).any() else 0.0
+    top = top if top > 0 else 1.0
+    fig, ax = plt.subplots(figsize=(4.6, 3.9))
+    sns.heatmap(
+        wide,
+        ax=ax,
+        annot=True,
+        fmt=".0f",
+        cmap="RdBu_r",
+        vmin=-top,
+        vmax=top,
+        square=True,
+        cbar_kws={"label": "errors per 1000 steps, lesioned - intact"},
+        annot_kws={"fontsize": 8},
+    )
+    ax.set_xlabel("teacher's action (errors counted)")
+    ax.set_ylabel("lesioned receptive field")
+    fig.tight_layout()
+    return fig
+
+
 def plot_action_confusion(
     data: pd.DataFrame, *, value: str = "rate", by: str | None = None
 ) -> Figure:

@@ -81,20 +81,34 @@ def plot_decoding(data: pd.DataFrame, *, area: str | None = None) -> Figure:
     return fig
 
 
-def plot_rdms(data: pd.DataFrame, *, area: str | None = None) -> Figure:
-    """RDM heatmaps (mean over seeds) of the (behaviour, action) cells, one per condition."""
+def plot_rdms(
+    data: pd.DataFrame, *, area: str | None = None, vision: str | None = "execution"
+) -> Figure:
+    """RDM heatmaps (mean over seeds) of the (behaviour, action) cells, one per condition.
+
+    ``data`` is :func:`~mirror_analysis.population.condition_rdms` output; with a
+    ``pattern`` column, one panel per condition's response RDM, then (``vision`` naming a
+    condition) the vision-code RDM of that condition's cells, the model RDM the partial RSA
+    controls for (``vision=None``: no such panel).
+    """
     data = check_table(data, ["condition", "cell_a", "cell_b", "dissimilarity"])
     if area is not None:
         data = check_table(data[data["area"] == area], ["condition"])
-    conditions = _order(data["condition"])
+    if "pattern" not in data.columns:
+        data = data.assign(pattern="response")
+    panels = [
+        (c, "response", c) for c in _order(data.loc[data["pattern"] == "response", "condition"])
+    ]
+    if vision is not None:
+        rows = data[(data["pattern"] == "vision") & (data["condition"] == vision)]
+        if not rows.empty:
+            panels.append((vision, "vision", f"vision code ({vision} cells)"))
     canonical = [f"{b}/{a}" for b in WORDS for a in ACTIONS]
     present = set(data["cell_a"])
     cells = [c for c in canonical if c in present] + sorted(present - set(canonical))
-    fig, axes = plt.subplots(
-        1, len(conditions), figsize=(3.4 * len(conditions) + 0.6, 3.4), squeeze=False
-    )
-    for k, (ax, c) in enumerate(zip(axes[0], conditions, strict=True)):
-        part = data[data["condition"] == c]
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels) + 0.6, 3.4), squeeze=False)
+    for k, (ax, (c, pattern, title)) in enumerate(zip(axes[0], panels, strict=True)):
+        part = data[(data["condition"] == c) & (data["pattern"] == pattern)]
         wide = part.pivot_table(index="cell_a", columns="cell_b", values="dissimilarity")
         sns.heatmap(
             wide.loc[cells, cells],
@@ -103,12 +117,12 @@ def plot_rdms(data: pd.DataFrame, *, area: str | None = None) -> Figure:
             vmax=max(1.0, float(data["dissimilarity"].max())),
             cmap="mako_r",
             square=True,
-            cbar=k == len(conditions) - 1,
+            cbar=k == len(panels) - 1,
             cbar_kws={"label": "1 - Pearson r", "shrink": 0.7},
             xticklabels=True,
             yticklabels=k == 0,
         )
-        ax.set_title(c, fontsize=9)
+        ax.set_title(title, fontsize=9)
         ax.set_xlabel("")
         ax.set_ylabel("")
         ax.tick_params(labelsize=6)

@@ -18,26 +18,31 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from .._validation import check_table
-from ..classify import CLASSES, CONGRUENCE, OBSERVATIONS
+from ..classify import CLASSES, CONGRUENCE, DEFINITIONS, PREVIOUS_CLASSES
 from ..encoding import ACTIONS
 
 CLASS_COLOURS = {
     "mirror": "#1b9e77",
-    "motor": "#d95f02",
+    "canonical": "#d95f02",
+    "purely_motor": "#e6ab02",
     "visual": "#7570b3",
     "unmodulated": "#e0e0e0",
+    "execution_only": "#a6761d",
+    "observation_only": "#b3a9d9",
 }
+#: Every class of both definitions, in table order.
+ALL_CLASSES = tuple(dict.fromkeys((*CLASSES, *PREVIOUS_CLASSES)))
 #: Contour colours of the four motor units' receptive fields.
 FIELD_COLOURS = dict(zip(ACTIONS, ("black", "tab:red", "tab:blue", "gold"), strict=True))
-OBSERVATION_LABELS = {
-    "vision_only": "vision only (no motor input)",
-    "observation": "with the teacher's motor input",
+DEFINITION_LABELS = {
+    "field": "field's definitions (per cell)",
+    "previous": "previous definitions (pooled)",
 }
 
 
-def _observations(frame: pd.DataFrame) -> list[str]:
-    present = set(frame["observation"])
-    return [o for o in OBSERVATIONS if o in present] + sorted(present - set(OBSERVATIONS))
+def _definitions(frame: pd.DataFrame) -> list[str]:
+    present = set(frame["definition"])
+    return [o for o in DEFINITIONS if o in present] + sorted(present - set(DEFINITIONS))
 
 
 def plot_class_map(
@@ -49,10 +54,10 @@ def plot_class_map(
     ``seed, observation, row, col, cls``). If it has ``rf_<action>`` columns, each motor
     unit's receptive field is outlined in its colour.
     """
-    frame = check_table(data, ["seed", "observation", "row", "col", "cls"])
+    frame = check_table(data, ["seed", "definition", "row", "col", "cls"])
     chosen = sorted(set(frame["seed"]))[:max_seeds] if seeds is None else list(seeds)
-    obs = _observations(frame)
-    cmap = ListedColormap([CLASS_COLOURS[c] for c in CLASSES])
+    obs = _definitions(frame)
+    cmap = ListedColormap([CLASS_COLOURS[c] for c in ALL_CLASSES])
     fig, axes = plt.subplots(
         len(obs), len(chosen), figsize=(2.6 * len(chosen), 2.7 * len(obs) + 0.6), squeeze=False
     )
@@ -60,7 +65,7 @@ def plot_class_map(
     for i, o in enumerate(obs):
         for j, seed in enumerate(chosen):
             ax = axes[i, j]
-            g = frame[(frame["observation"] == o) & (frame["seed"] == seed)]
+            g = frame[(frame["definition"] == o) & (frame["seed"] == seed)]
             ax.set_xticks([])
             ax.set_yticks([])
             if len(g) == 0:
@@ -68,8 +73,10 @@ def plot_class_map(
                 continue
             shape = (int(g["row"].max()) + 1, int(g["col"].max()) + 1)
             image = np.full(shape, np.nan)
-            image[g["row"], g["col"]] = [CLASSES.index(c) for c in g["cls"]]
-            ax.imshow(image, cmap=cmap, vmin=-0.5, vmax=len(CLASSES) - 0.5, interpolation="nearest")
+            image[g["row"], g["col"]] = [ALL_CLASSES.index(c) for c in g["cls"]]
+            ax.imshow(
+                image, cmap=cmap, vmin=-0.5, vmax=len(ALL_CLASSES) - 0.5, interpolation="nearest"
+            )
             for a in fields:
                 mask = np.zeros(shape)
                 mask[g["row"], g["col"]] = g[f"rf_{a}"].to_numpy(float)
@@ -77,8 +84,10 @@ def plot_class_map(
                     ax.contour(mask, levels=[0.5], colors=FIELD_COLOURS[a], linewidths=0.9)
             ax.set_title(f"seed {seed}", fontsize=8)
             if j == 0:
-                ax.set_ylabel(OBSERVATION_LABELS.get(o, o), fontsize=8)
-    handles = [Patch(color=CLASS_COLOURS[c], label=c) for c in CLASSES]
+                ax.set_ylabel(DEFINITION_LABELS.get(o, o), fontsize=8)
+    handles = [
+        Patch(color=CLASS_COLOURS[c], label=c) for c in ALL_CLASSES if c in set(frame["cls"])
+    ]
     handles += [plt.Line2D([], [], color=FIELD_COLOURS[a], label=f"RF '{a}'") for a in fields]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
     fig.suptitle("HM (F5) unit classes on the 32 x 32 sheet", fontsize=10)
@@ -92,17 +101,17 @@ def plot_class_proportions(data: pd.DataFrame, *, value: str = "fraction") -> Fi
     ``data`` is :func:`~mirror_analysis.classify.class_proportions` (``seed, observation,
     cls`` and ``value``): bars are the mean over seeds, dots the seeds.
     """
-    frame = check_table(data, ["seed", "observation", "cls", value])
+    frame = check_table(data, ["seed", "definition", "cls", value])
     frame = frame.dropna(subset=[value])
-    order = [c for c in CLASSES if c in set(frame["cls"])]
-    hue_order = _observations(frame)
+    order = [c for c in ALL_CLASSES if c in set(frame["cls"])]
+    hue_order = _definitions(frame)
     palette = dict(zip(hue_order, ("0.35", "0.75", "0.55"), strict=False))
     fig, ax = plt.subplots(figsize=(5.5, 3.4))
     sns.barplot(
         data=frame,
         x="cls",
         y=value,
-        hue="observation",
+        hue="definition",
         order=order,
         hue_order=hue_order,
         palette=palette,
@@ -113,7 +122,7 @@ def plot_class_proportions(data: pd.DataFrame, *, value: str = "fraction") -> Fi
         data=frame,
         x="cls",
         y=value,
-        hue="observation",
+        hue="definition",
         order=order,
         hue_order=hue_order,
         dodge=True,
@@ -130,7 +139,7 @@ def plot_class_proportions(data: pd.DataFrame, *, value: str = "fraction") -> Fi
     n = frame["seed"].nunique()
     ax.set_title(f"Unit classes, mean over {n} seed(s) (dots: seeds)", fontsize=9)
     handles, _ = ax.get_legend_handles_labels()
-    ax.legend(handles, [OBSERVATION_LABELS.get(o, o) for o in hue_order], fontsize=7)
+    ax.legend(handles, [DEFINITION_LABELS.get(o, o) for o in hue_order], fontsize=7)
     return fig
 
 
@@ -141,26 +150,26 @@ def plot_overlap(data: pd.DataFrame, *, bins: int = 30) -> Figure:
     cls, overlap``); one panel per observation condition, units with an undefined index
     (constant activity) left out.
     """
-    frame = check_table(data, ["observation", "cls", "overlap"]).dropna(subset=["overlap"])
+    frame = check_table(data, ["definition", "cls", "overlap"]).dropna(subset=["overlap"])
     if len(frame) == 0:
         raise ValueError("data has no unit with a defined overlap index")
-    obs = _observations(frame)
+    obs = _definitions(frame)
     fig, axes = plt.subplots(1, len(obs), figsize=(4.2 * len(obs), 3.2), squeeze=False)
     edges = np.linspace(-1.0, 1.0, int(bins) + 1)
     for ax, o in zip(axes[0], obs, strict=True):
-        g = frame[frame["observation"] == o]
+        g = frame[frame["definition"] == o]
         sns.histplot(
             data=g,
             x="overlap",
             hue="cls",
-            hue_order=[c for c in CLASSES if c in set(g["cls"])],
+            hue_order=[c for c in ALL_CLASSES if c in set(g["cls"])],
             palette=CLASS_COLOURS,
             bins=edges,
             multiple="stack",
             element="step",
             ax=ax,
         )
-        ax.set_title(OBSERVATION_LABELS.get(o, o), fontsize=9)
+        ax.set_title(DEFINITION_LABELS.get(o, o), fontsize=9)
         ax.set_xlabel("overlap index")
     fig.suptitle(
         "Recognition-performance overlap per unit: correlation over steps of the observation "
@@ -172,36 +181,46 @@ def plot_overlap(data: pd.DataFrame, *, bins: int = 30) -> Figure:
 
 
 def plot_congruence(data: pd.DataFrame) -> Figure:
-    """Mirror units per congruence category against the label-shuffle chance level.
+    """Mirror units per congruence category against the state-matched null.
 
-    ``data`` is :func:`~mirror_analysis.classify.congruence_counts` (``observation, by,
-    category, count, chance_mean, chance_low, chance_high``; several seeds allowed): bars
-    are the mean count over seeds, diamonds the mean chance count with its 95 % range.
+    ``data`` is :func:`~mirror_analysis.classify.congruence_counts` (``by, states,
+    category, count, null_mean, null_low, null_high``; several seeds allowed): one panel per
+    (tuning variable, states); bars are the mean count over seeds, diamonds the mean null
+    count with its 95 % range.
     """
     frame = check_table(
-        data,
-        ["observation", "by", "category", "count", "chance_mean", "chance_low", "chance_high"],
+        data, ["by", "states", "category", "count", "null_mean", "null_low", "null_high"]
     )
-    obs = _observations(frame)
+    states = [s for s in ("all", "ambiguous") if s in set(frame["states"])]
     bys = [b for b in ("action", "behaviour") if b in set(frame["by"])]
     fig, axes = plt.subplots(
-        len(bys), len(obs), figsize=(3.6 * len(obs), 2.8 * len(bys)), squeeze=False
+        len(bys), len(states), figsize=(3.6 * len(states), 2.8 * len(bys)), squeeze=False
     )
     x = np.arange(len(CONGRUENCE))
     for i, by in enumerate(bys):
-        for j, o in enumerate(obs):
+        for j, st in enumerate(states):
             ax = axes[i, j]
-            g = frame[(frame["observation"] == o) & (frame["by"] == by)]
-            m = g.groupby("category")[["count", "chance_mean", "chance_low", "chance_high"]]
+            g = frame[(frame["states"] == st) & (frame["by"] == by)]
+            m = g.groupby("category")[["count", "null_mean", "null_low", "null_high"]]
             m = m.mean().reindex(CONGRUENCE)
-            ax.bar(x, m["count"], color="#1b9e77", label="mirror units")
-            err = [m["chance_mean"] - m["chance_low"], m["chance_high"] - m["chance_mean"]]
+            ax.bar(x, m["count"], color=CLASS_COLOURS["mirror"], label="mirror units")
+            # a skewed null can put a percentile beyond the mean: clip the bars at zero
+            err = np.clip(
+                [m["null_mean"] - m["null_low"], m["null_high"] - m["null_mean"]], 0, None
+            )
             ax.errorbar(
-                x, m["chance_mean"], yerr=err, fmt="D", color="k", ms=5, capsize=3, label="chance"
+                x,
+                m["null_mean"],
+                yerr=err,
+                fmt="D",
+                color="k",
+                ms=5,
+                capsize=3,
+                label="state-matched null",
             )
             ax.set_xticks(x)
             ax.set_xticklabels(CONGRUENCE, fontsize=8)
-            ax.set_title(f"by {by}; {OBSERVATION_LABELS.get(o, o)}", fontsize=8)
+            ax.set_title(f"by {by}; {st} states", fontsize=8)
             if j == 0:
                 ax.set_ylabel("units (mean over seeds)")
     axes[0, 0].legend(fontsize=7)
