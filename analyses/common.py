@@ -41,7 +41,7 @@ CACHE_SCHEMA = 2
 #: Bumped whenever an experiment's protocol changes, so cached results are recomputed.
 RESULTS_SCHEMA = 5
 #: Bumped whenever a probing protocol changes, so cached probing results are recomputed.
-PROBING_SCHEMA = 5
+PROBING_SCHEMA = 6
 #: Bumped whenever a training algorithm's arithmetic changes, so cached models are retrained.
 MODELS_SCHEMA = 3
 #: The largest number of subjects of one run (each seed is minutes of training).

@@ -17,11 +17,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 import mirror_analysis
 from mirror_analysis._threads import single_blas_thread
-from mirror_analysis.statistics import CLAIM_COLUMNS, is_testable
+from mirror_analysis.claims import KINDS, VALUE_COLUMNS, evaluate, headline
 from sim_bullet.workers import cap_workers
 
 from . import architectures, closed_loop, figures, recognition, table1, table1_readings, training
@@ -36,6 +37,7 @@ from .common import (
     teacher_for,
 )
 from .engines import connect_scheduler, run_seeds
+from .registry import REGISTRY
 from .report import (
     Report,
     check_writable,
@@ -58,6 +60,8 @@ PROBING = (
     "probe_errors",
 )
 CLAIMS = "claims"
+#: Family-wise level of each kind of the claims registry (Holm).
+CLAIMS_ALPHA = 0.05
 SECTIONS = (*REPRODUCTION, figures.NAME, *PROBING, CLAIMS)
 DEFAULT_SECTIONS = (*REPRODUCTION, figures.NAME)
 
@@ -181,7 +185,8 @@ def run(
     if figures.NAME in names:
         findings.update(figures.section(report, Subject(config, 0, cache)))
     if CLAIMS in names:
-        findings.update(claims_section(report, findings))
+        claims_rng = Subject(config, 0, cache).rng("claims")
+        findings.update(claims_section(report, findings, claims_rng))
     timings = frames["timings"].groupby("stage", sort=False)["seconds"].sum().round(2)
     inputs = {
         str(seed): dict(zip(group["input"], group["key"], strict=True))
@@ -289,35 +294,47 @@ def merge_earlier(
     return merged, []
 
 
-def claims_section(report: Report, findings: dict[str, Any]) -> dict[str, Any]:
-    """One table of every claim of the paper tested by the probing sections."""
-    rows = [row for key, value in findings.items() if key.startswith("claims_") for row in value]
-    if not rows:
-        raise ValueError("no probing section reported a claim; run the probing experiments")
-    table = pd.DataFrame(rows)
-    if list(table.columns) != list(CLAIM_COLUMNS):
-        raise ValueError(f"claims must have the columns {CLAIM_COLUMNS}, got {list(table.columns)}")
-    passed = int((table["result"] == "pass").sum())
-    testable = int(table["result"].map(is_testable).sum())
-    untestable = len(table) - testable
-    headline = f"{passed} of {testable} testable claims pass on these networks."
-    if untestable:
-        headline += (
-            f" {untestable} cannot be tested yet: their tests cannot reach the level with "
-            "this number of seeds (each row says how many it needs)."
-        )
-    body = "\n\n".join(
-        [
-            "Each claim the paper makes about its model (sections 3 and 4), restated as a "
-            "test on the trained networks of every seed; the sections above give the "
-            "details. A claim passes when its test rejects the null hypothesis at the stated "
-            "level in the claimed direction; a row that says 'needs >= N seeds' has too few "
-            "seeds for its test to reach that level, and is neither a pass nor a fail.",
-            report.table("claims", table),
-            headline,
-        ]
+def claims_section(
+    report: Report, findings: dict[str, Any], rng: np.random.Generator
+) -> dict[str, Any]:
+    """The registry of the paper's claims, tested on every probing section's per-seed values.
+
+    Every section that ran contributes its ``claim_values_<section>``; the registered
+    claims of sections that did not run are left out. One sign-flip test over seeds per
+    row (equivalence tests for "no effect" claims), Holm-corrected within each kind.
+    """
+    ran = [k.removeprefix("claim_values_") for k in findings if k.startswith("claim_values_")]
+    if not ran:
+        raise ValueError("no probing section reported claim values; run the probing experiments")
+    values = pd.DataFrame(
+        [row for key, rows in findings.items() if key.startswith("claim_values_") for row in rows],
+        columns=list(VALUE_COLUMNS),
     )
-    report.section(CLAIMS, "The paper's claims, tested", body)
+    entries = [c for section in REGISTRY if section in ran for c in REGISTRY[section]]
+    table = evaluate(entries, values, alpha=CLAIMS_ALPHA, rng=rng)
+    shown = table.drop(columns=["kind"])
+    parts = [
+        "The registry of `analyses/registry.py`, declared before anything is computed: per "
+        "row the paper's sentence, the per-seed quantity and its test. Seeds are subjects: "
+        "each row is one exact sign-flip test over the seeds' values (an equivalence test, "
+        "TOST, with the margin stated for the claims that something does not happen), "
+        f"Holm-corrected within each kind at alpha = {CLAIMS_ALPHA:g}. The estimate is the "
+        "mean over seeds with its 95 % interval (on the logit scale for rates and "
+        "fractions). 'needs >= N seeds' means the family's first Holm step cannot be "
+        "reached with fewer seeds: neither pass nor fail.",
+        headline(table),
+    ]
+    titles = {
+        "claim": "Claims the paper makes about its model (counted in the headline)",
+        "consistency check": "Consistency checks: these follow from the architecture",
+        "analogy": "Analogies: the paper's sentence is about primate cortex",
+    }
+    for kind in KINDS:
+        rows = shown[table["kind"] == kind]
+        if len(rows):
+            name = "claims" if kind == "claim" else f"claims_{kind.replace(' ', '_')}"
+            parts += [f"**{titles[kind]}**", report.table(name, rows)]
+    report.section(CLAIMS, "The paper's claims, tested", "\n\n".join(parts))
     return {"claims": table.to_dict(orient="records")}
 
 
@@ -341,7 +358,9 @@ def preamble(config: ReproduceConfig, summary: dict[str, Any]) -> str:
         f"`{summary['config_hash']}`. Generated by `mirror-analysis reproduce` in "
         f"{summary['wall_seconds']:.0f} s ({summary['engine']}, {summary['workers']} worker(s)); "
         f"stage times summed over seeds: {stages}. Intervals are 95 % Student-t intervals over "
-        "seeds. Machine-readable summary: `summary.json`."
+        "seeds, on the logit scale of their range for bounded quantities (rates, shares, "
+        "Table 1's errors per 1000 steps), so they never leave it. Machine-readable summary: "
+        "`summary.json`."
     )
 
 

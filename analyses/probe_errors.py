@@ -7,13 +7,14 @@ errors are tabulated as the true behaviour against the recognised word over ever
 step. Per seed, a Table 1 error count over independent random states is one binomial count
 and gets its Wilson interval; recognition errors, whose steps within an episode are not
 independent, a percentile bootstrap over episodes (Efron & Tibshirani 1993). Over seeds,
-every figure has the report's interval: Student-t over seeds for errors per 1000 steps (the
-same numbers as the Table 1 section), the same on the logit scale, inside [0, 1], for rates
-and shares. The same tables are given under each class lesion of the lesion experiment. The
-paper's braces column (the most failing motor unit, '-' wrongly inactive, '+' wrongly
-active) is shown per seed and pooled beside the paper's, with how often the seeds agree; the
-claims table tests, over seeds, whether the paper's cell fails more than the other seven
-cells of its behaviour.
+every figure has the report's interval for a bounded quantity: Student-t over seeds on the
+logit scale of its range, [0, 1000] for errors per 1000 steps (the same numbers as the
+Table 1 section) and [0, 1] for rates and shares, so no interval leaves the range. The same
+tables are given under each class lesion of the lesion experiment. The paper's braces
+column (the most failing motor unit, '-' wrongly inactive, '+' wrongly active) is shown per
+seed and pooled beside the paper's, with how often the seeds agree; the claims table tests,
+over seeds, whether the paper's cell fails more than the other seven cells of its
+behaviour.
 """
 
 from __future__ import annotations
@@ -48,6 +49,8 @@ NAME = "probe_errors"
 TITLE = "Error tables: Table 1 and recognition, per seed and under lesions"
 INTACT = "intact"
 RATE = (0.0, 1.0)
+#: Table 1's unit: errors per 1000 steps, a rate in [0, 1000].
+PER_1000 = (0.0, 1000.0)
 #: The cells of Table 1's braces column: 4 motor units x '-'/'+'.
 N_CELLS = len(ACTIONS) * len(SIGNS)
 FRAMES = ("table1", "actions", "recognition", "recognition_confusion")
@@ -115,13 +118,13 @@ def with_wilson(errors: pd.DataFrame) -> pd.DataFrame:
 def table1_beside_paper(errors: pd.DataFrame, confusion: pd.DataFrame) -> pd.DataFrame:
     """The intact Table 1 over seeds beside the paper's, with the braces column.
 
-    Errors per 1000 steps: the mean over seeds with the Student-t interval of the Table 1
-    section (:func:`analyses.table1.summarise_over_seeds`). ``pooled_worst`` is the most
+    Errors per 1000 steps: the mean over seeds with the interval of the Table 1 section
+    (:func:`analyses.table1.summarise_over_seeds`, inside [0, 1000]). ``pooled_worst`` is the most
     failing unit of the steps of all seeds together (the confusion counts summed over
     seeds).
     """
     intact = errors[errors["lesion"] == INTACT]
-    pooled = summarise_over_seeds(intact, "errors_per_1000", ["behaviour"])
+    pooled = summarise_over_seeds(intact, "errors_per_1000", ["behaviour"], bounds=PER_1000)
     agree = worst_unit_agreement(intact)
     out = pooled.drop(columns=["sd", "n"]).merge(agree, on="behaviour")
     out = out.set_index("behaviour").reindex([w for w in WORDS if w in set(out["behaviour"])])
@@ -352,7 +355,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     beside = table1_beside_paper(t_errors, t_conf)
     order = {name: k for k, name in enumerate(_lesion_order(t_errors))}
     lesioned = _in_order(
-        summarise_over_seeds(t_errors, "errors_per_1000", ["lesion", "behaviour"]), order
+        summarise_over_seeds(t_errors, "errors_per_1000", ["lesion", "behaviour"], bounds=PER_1000),
+        order,
     )
     rec_pooled = _in_order(
         summarise_over_seeds(r_errors, "error_rate", ["lesion", "behaviour"], bounds=RATE), order
@@ -387,8 +391,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         [
             __doc__.split("\n\n", 1)[1].strip(),
             "Table 1 over seeds beside the paper (errors per 1000 steps, mean and 95 % "
-            "Student-t interval over seeds, as in the Table 1 section; most failing unit per "
-            "seed):",
+            "Student-t interval over seeds on the logit scale of [0, 1000], as in the Table 1 "
+            "section; most failing unit per seed):",
             report.table("probe_errors_table1", beside[beside_cols], digits=1),
             "Table 1 per seed (`errors_low`-`errors_high`: the 95 % Wilson interval of the "
             "seed's error count over its independent random states, per 1000 steps; "
@@ -408,7 +412,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
                 ),
             ),
             "Table 1 under each class lesion, in the paper's format: errors per 1000 steps "
-            "(mean over seeds, 95 % Student-t interval over seeds); the most failing unit of "
+            "(mean over seeds, 95 % interval over seeds as above); the most failing unit of "
             "all seeds' steps with its count per seed:",
             report.table(
                 "probe_errors_table1_lesions",

@@ -362,7 +362,7 @@ def class_table(effects: pd.DataFrame) -> pd.DataFrame:
     seeds [95 % interval; logit for recognition accuracy])."""
     rows = []
     for test in L.TESTS:
-        digits, bounds = (0, None) if test == "performance" else (3, (0.0, 1.0))
+        digits, bounds = (0, (0.0, 1000.0)) if test == "performance" else (3, (0.0, 1.0))
         for lesion in LESION_SETS:
             part = effects[(effects["lesion"] == lesion) & (effects["measure"] == test)]
             if len(part) == 0:
@@ -458,7 +458,7 @@ def dissociation_text(effects: pd.DataFrame, values: pd.DataFrame) -> str:
     def claim(key: str) -> pd.Series:
         return values[values["claim"] == key]["value"]
 
-    for lesion in (MOTOR_RF, CANONICAL):
+    for lesion in LESION_SETS:
         d = of(lesion, "class", "dissociation")
         if _finite(d).size == 0:
             texts.append(f"{LABELS[lesion].capitalize()} are empty in every seed: no lesion.")
@@ -485,8 +485,8 @@ def dissociation_text(effects: pd.DataFrame, values: pd.DataFrame) -> str:
     n = _finite(x).size
     if n:
         texts.append(
-            "At equal size (the larger class subsampled to the smaller's size), the "
-            "canonical lesion's dissociation exceeds the mirror lesion's by "
+            "At equal size (the larger class entering as the mean over random subsets of the "
+            "smaller's size), the canonical lesion's dissociation minus the mirror lesion's is "
             f"{effect(x)} ({n} seeds; tested in the claims table as "
             "lesion_canonical_dissociation)."
         )
@@ -510,9 +510,10 @@ def field_text(field_deficits: pd.DataFrame, values: pd.DataFrame) -> str:
     }
     hits = [a for a, b in own.items() if a == b]
     return (
-        "Lesioning one motor unit's receptive field raises the errors on steps whose teacher's "
-        f"action is that unit's by {effect(spec['diagonal'], 0)} per 1000 such steps and on "
-        f"the other actions' steps by {effect(spec['off_diagonal'], 0)}; diagonal minus "
+        "Lesioning one motor unit's receptive field changes the errors on steps whose "
+        f"teacher's action is that unit's by {effect(spec['diagonal'], 0)} per 1000 such "
+        f"steps and on the other actions' steps by {effect(spec['off_diagonal'], 0)}; "
+        "diagonal minus "
         f"off-diagonal {effect(x, 0)} ({_finite(x).size} seeds; tested in the claims table as "
         f"lesion_rf_action_specific). In the mean table {len(hits)} of {len(own)} fields harm "
         "their own action most" + (f" ({', '.join(repr(a) for a in hits)})." if hits else ".")
@@ -635,6 +636,12 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         "`tables/probe_lesions_fields_per_seed.csv`):",
         report.table("probe_lesions_fields", fields_wide),
         field_text(field_deficits, values),
+        "Per seed, the mean of the diagonal, of the off-diagonal cells and their difference "
+        "(errors per 1000 steps):",
+        report.table(
+            "probe_lesions_fields_specificity",
+            L.action_specificity(field_deficits, by=["seed"]).round(1),
+        ),
     ]
     report.table("probe_lesions_fields_per_seed", field_table_per_seed(field_deficits))
     parts += [
@@ -644,8 +651,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             "Set lesions against size-matched random lesions, raw scores (mean over seeds, "
             "95 % t interval); dashed: intact, dotted: chance",
         ),
-        "Raw scores of the set lesions (mean over seeds [95 % interval, logit scale for "
-        "accuracies]):",
+        "Raw scores of the set lesions (mean over seeds [95 % interval, on the logit scale: "
+        "errors per 1000 steps and accuracies are rates]):",
         report.table("probe_lesions_classes", classes_wide),
         report.figure(
             "probe_lesions_curves",

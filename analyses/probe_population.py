@@ -198,8 +198,8 @@ def _effect(values: pd.Series, bounds: tuple[float, float] | None = None) -> str
         return "undefined"
     mean, low, high = interval(x, bounds)
     if not (np.isfinite(low) and np.isfinite(high)):
-        return f"{mean:.2f} (one seed, no interval)"
-    return f"{mean:.2f} [95 % interval {low:.2f}, {high:.2f}]"
+        return f"{mean:.2f}"
+    return f"{mean:.2f} [{low:.2f}, {high:.2f}]"
 
 
 def _accuracy(dec: pd.DataFrame, target: str, train: str, test: str, area: str = "HM") -> float:
@@ -233,16 +233,17 @@ def interpretation(dec: pd.DataFrame, rsa: pd.DataFrame, alignment: pd.DataFrame
         if part.empty:
             continue
         parts.append(
-            f"on the {area} area rho = {_effect(part['spearman'], CORRELATION)} (null mean "
-            f"{part['null_mean'].mean():.2f}); with the vision code partialled out "
-            f"{_effect(part['partial_spearman'], CORRELATION)}; each RDM against the vision "
-            f"RDM: execution {part['vision_a'].mean():.2f}, observation "
-            f"{part['vision_b'].mean():.2f}"
+            f"on the {area} area rho = {_effect(part['spearman'], CORRELATION)} "
+            f"(cell-permutation null mean {part['null_mean'].mean():.2f}), with the vision "
+            f"code partialled out {_effect(part['partial_spearman'], CORRELATION)}, each "
+            f"RDM against its vision RDM {_effect(part['vision_a'], CORRELATION)} "
+            f"(execution) and {_effect(part['vision_b'], CORRELATION)} (observation)"
         )
     if parts:
         lines.append(
             "Both conditions present the same visual states, so their RDMs share the vision "
-            "code's geometry. Execution against observation, mean over seeds: "
+            "code's geometry. Execution against observation (mean over seeds [95 % "
+            "interval]): "
             + "; ".join(parts)
             + ". The partial correlations (rsa_hm, rsa_som) and the raw rho minus its null "
             "(rsa_hm_raw) are tested in the claims table."

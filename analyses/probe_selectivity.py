@@ -212,8 +212,8 @@ def _effect(values: pd.DataFrame, key: str) -> str:
         return "undefined"
     mean, low, high = interval(x)
     if not (np.isfinite(low) and np.isfinite(high)):
-        return f"{mean:+.2f} (one seed, no interval)"
-    return f"{mean:+.2f} [95 % interval {low:+.2f}, {high:+.2f}]"
+        return f"{mean:+.2f}"
+    return f"{mean:+.2f} [{low:+.2f}, {high:+.2f}]"
 
 
 def _fraction(summary: pd.DataFrame, area: str, condition: str, label: str, col: str) -> float:
@@ -275,7 +275,8 @@ def interpretation(
         f"excess {_effect(values, 'som_bindings_observation')}). Neighbouring SOM units share "
         f"their produced action in {top.loc['execution', 'observed']:.0%} of neighbour pairs "
         f"against {top.loc['execution', 'null_mean']:.0%} under the within-behaviour shuffle "
-        f"(excess {_effect(values, 'som_topography')}). The three excesses are tested over "
+        f"(excess {_effect(values, 'som_topography')}). Excesses are the mean over seeds "
+        "[95 % interval] of each seed's statistic minus its null mean; they are tested over "
         "seeds in the claims table."
     )
     st = stability[stability["measure"].isin(["same_winner", "same_action"])]

@@ -4,7 +4,8 @@ The paper predicts that "if the visually related mirror neurons alone are activa
 electrode stimulation, then neurons downstream would not be directly excited and no motor
 action would take place". Here the visually related mirror units (class 'mirror' outside
 every motor receptive field), the canonical units (class 'canonical' inside the field of
-each motor unit) and size-matched random sets are stimulated during performance as an
+each motor unit), size-matched random sets and, as a positive control, every unit of each
+motor field are stimulated during performance as an
 electrode would do it: current injected into the units' net input, before the HM transfer
 function, so that their output stays in its range. The current is applied tonically, to the
 same units at both performance steps (``HM.both``), and per step: step 1 alone (``HM.r1``,
@@ -54,6 +55,8 @@ SITES = ("HM.both", "HM.r1", "HM.r2")
 CLAMP_LEVELS = (1.0,)
 #: The criterion for "an action takes place": this quantile of normal max motor output.
 CRITERION_QUANTILE = 0.05
+#: The paper's canonical neurons: the units of the motor receptive fields (section 4).
+PAPER_CANONICAL = "motor-field unit (the paper's canonical)"
 FRAMES = ("sets", "curves", "units")
 RATE = (0.0, 1.0)
 #: The registry entries of the mirror "no motor action" claims: (site, context).
@@ -90,17 +93,26 @@ def stimulation_frames(
     fields: np.ndarray,
     doses: tuple[float, ...],
     *,
+    field_canonical: np.ndarray | None = None,
     rng: np.random.Generator,
     seed: int,
 ) -> dict[str, pd.DataFrame]:
     """The unit sets, their dose-response curves and every HM unit's output gain.
 
-    ``mirror`` and ``canonical`` are the units of class 'mirror' and 'canonical', ``fields``
-    the motor receptive fields ``(4, n_hidden)``; ``ctx`` the trial states. The curves hold
+    ``mirror`` are the units of class 'mirror'; ``canonical`` the paper's canonical neurons,
+    the units of the motor receptive fields ``fields`` ``(4, n_hidden)`` ("the units in these
+    regions would correspond to the canonical motor neurons", section 4), each field's set
+    stimulated against size-matched visually related mirror sets; ``field_canonical`` the
+    units of the field's class 'canonical' (reported beside, in the ``cls`` column of the
+    gains; default ``canonical``); ``ctx`` the trial states. The curves hold
     the currents (``mode == 'current'``, one pass per dose, all states at once; dose 0 is
     the sham) and the clamps to :data:`CLAMP_LEVELS` (``mode == 'clamp'``, the dose column
     holding the quantile), both contexts, every site of :data:`SITES`.
     """
+    if float(np.min(doses)) != 0.0:
+        raise ValueError(
+            f"the doses must include 0, the sham (the same pass with no current); got {doses}"
+        )
     sets = stimulation_sets(mirror, canonical, fields, repeats=REPEATS, rng=rng)
     rest = resting_context(net)
     criterion = action_criterion(ctx, CRITERION_QUANTILE)
@@ -126,16 +138,14 @@ def stimulation_frames(
     curves["rest_max_motor"] = float(np.asarray(rest.base.motor).max())
     units = output_gains(net)
     unit = units["unit"].to_numpy()
+    field_canonical = canonical if field_canonical is None else field_canonical
     units["cls"] = np.select(
-        [np.isin(unit, mirror), np.isin(unit, canonical)], ["mirror", "canonical"], "other"
+        [np.isin(unit, mirror), np.isin(unit, field_canonical)], ["mirror", "canonical"], "other"
     )
     units["in_field"] = fields.any(axis=0)
     units["stimulated_as"] = np.select(
-        [
-            (units["cls"] == "mirror") & ~units["in_field"],
-            (units["cls"] == "canonical") & units["in_field"],
-        ],
-        ["visually related mirror", "canonical in a motor field"],
+        [(units["cls"] == "mirror") & ~units["in_field"], np.isin(unit, canonical)],
+        ["visually related mirror", PAPER_CANONICAL],
         default="other",
     )
     out = {"sets": sets, "curves": curves, "units": units}
@@ -145,14 +155,17 @@ def stimulation_frames(
 
 
 def compute(subject: Subject) -> dict[str, pd.DataFrame]:
-    """:func:`stimulation_frames` of the subject (the field's unit classes)."""
+    """:func:`stimulation_frames` of the subject: the field's mirror class, the paper's
+    canonical neurons (the units of the motor fields)."""
+    fields = motor_fields(subject)
     return stimulation_frames(
         subject.network,
         trial_context(subject),
         class_units(subject, "mirror"),
-        class_units(subject, "canonical"),
-        motor_fields(subject),
+        np.flatnonzero(fields.any(axis=0)),
+        fields,
         probe_config(subject).doses,
+        field_canonical=class_units(subject, "canonical"),
         rng=subject.rng("probe-stimulation"),
         seed=subject.seed,
     )
@@ -232,9 +245,7 @@ def claim_values(curves: pd.DataFrame, units: pd.DataFrame) -> pd.DataFrame:
     )
     nan = pd.Series(np.nan, index=gains.index)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.log(
-            gains.get("canonical in a motor field", nan) / gains.get("visually related mirror", nan)
-        )
+        ratio = np.log(gains.get(PAPER_CANONICAL, nan) / gains.get("visually related mirror", nan))
     out["stim_gain_ratio"] = ratio.where(np.isfinite(ratio))
     out["stim_involuntary"] = value("canonical", "HM.both", "rest", "target_rate")
     rows = [
@@ -319,6 +330,56 @@ def effect(
     return f"{fmt(mean)} [95 % interval {fmt(low)}, {fmt(high)}]"
 
 
+def classes_and_fields(units: pd.DataFrame) -> pd.DataFrame:
+    """Per seed, the mirror and canonical units inside and outside the motor fields."""
+    rows = []
+    for seed, u in units.groupby("seed", sort=True):
+        field = u["in_field"].to_numpy(bool)
+        mirror = (u["cls"] == "mirror").to_numpy()
+        canonical = (u["cls"] == "canonical").to_numpy()
+        rows.append(
+            {
+                "seed": seed,
+                "units in a motor field": int(field.sum()),
+                "mirror outside the fields (stimulated)": int((mirror & ~field).sum()),
+                "mirror in a field": int((mirror & field).sum()),
+                "canonical in a field": int((canonical & field).sum()),
+                "canonical outside the fields": int((canonical & ~field).sum()),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def readable(table: pd.DataFrame) -> pd.DataFrame:
+    """The top-dose summary (long: one row per kind, mode, site, context and measure) as one
+    row per kind, mode, site and context with 'mean [low, high]' per measure; currents
+    before clamps."""
+    keys = ["kind", "mode", "site", "context"]
+    cell = table.assign(
+        text=[
+            ""
+            if not np.isfinite(m)
+            else f"{m:.3f} [{lo:.3f}, {hi:.3f}]"
+            if np.isfinite(lo)
+            else f"{m:.3f}"
+            for m, lo, hi in zip(table["mean"], table["ci_low"], table["ci_high"], strict=True)
+        ]
+    )
+    wide = cell.pivot_table(index=keys, columns="measure", values="text", aggfunc="first")
+    wide = wide.reindex(columns=["target_rate", "action_change", "winner_change"]).reset_index()
+    wide = wide.rename(
+        columns={
+            "target_rate": "evoked-action rate",
+            "action_change": "action-change rate",
+            "winner_change": "SOM winner-change rate",
+        }
+    )
+    order = {"current": 0, "clamp": 1}
+    return wide.sort_values(
+        ["kind", "mode", "site", "context"], key=lambda c: c.map(order) if c.name == "mode" else c
+    ).reset_index(drop=True)
+
+
 def interpretation(means: pd.DataFrame, values: pd.DataFrame, thresholds: pd.DataFrame) -> str:
     top = float(means.loc[means["mode"] == "current", "dose"].max())
 
@@ -328,25 +389,44 @@ def interpretation(means: pd.DataFrame, values: pd.DataFrame, thresholds: pd.Dat
     def claim(key: str) -> pd.Series:
         return values.loc[values["claim"] == key, "value"]
 
-    th = thresholds[
-        (thresholds["kind"] == "canonical")
-        & (thresholds["site"] == "HM.both")
-        & (thresholds["context"] == "trials")
-    ]
-    reached = th[th["status"] == "reached"]["threshold"]
-    th_text = (
-        f"their threshold (evoked-action rate 50 %) is reached in {len(reached)} of {len(th)} "
-        f"seeds, at a median current of {reached.median():.2f}"
-        if len(reached)
-        else f"their threshold (evoked-action rate 50 %) is not reached within the doses in "
-        f"any of the {len(th)} seeds"
+    def threshold(kind: str) -> str:
+        th = thresholds[
+            (thresholds["kind"] == kind)
+            & (thresholds["site"] == "HM.both")
+            & (thresholds["context"] == "trials")
+        ]
+        reached = th[th["status"] == "reached"]["threshold"]
+        if len(reached):
+            return (
+                f"the threshold (evoked-action rate 50 %) is reached in {len(reached)} of "
+                f"{len(th)} seeds, at a median current of {reached.median():.2f}"
+            )
+        return (
+            f"the threshold (evoked-action rate 50 %) is not reached within the doses in any "
+            f"of the {len(th)} seeds"
+        )
+
+    field = (
+        f"Current into every unit of a motor field (the positive control, whatever the units' "
+        f"classes) evokes the field's action in "
+        f"{effect(col('field', 'HM.both', 'trials', 'target_rate'))} of the trial states; "
+        f"{threshold('field')}."
     )
-    first = (
-        f"At the top current ({top:g}, both steps) canonical sets evoke their motor unit's "
-        f"action in {effect(col('canonical', 'HM.both', 'trials', 'target_rate'))} of the "
-        f"trial states and size-matched visually related mirror sets in "
-        f"{effect(col('mirror', 'HM.both', 'trials', 'target_rate'))}; {th_text}."
-    )
+    if col("canonical", "HM.both", "trials", "target_rate").notna().any():
+        first = (
+            f"At the top current ({top:g}, both steps) the paper's canonical sets (the units "
+            f"of each motor field) evoke their motor "
+            f"unit's action in {effect(col('canonical', 'HM.both', 'trials', 'target_rate'))} "
+            f"of the trial states and size-matched visually related mirror sets in "
+            f"{effect(col('mirror', 'HM.both', 'trials', 'target_rate'))}; for the canonical "
+            f"sets {threshold('canonical')}. {field}"
+        )
+    else:
+        first = (
+            "No seed has a canonical unit inside a motor field (table above), so there are no "
+            "canonical sets and no mirror sets matched to them: 'stim_canonical_vs_mirror' "
+            f"and 'stim_involuntary' have no value. {field}"
+        )
     second = (
         "Current into all visually related mirror units at once changes the action, minus "
         f"the sham, in {effect(claim('stim_mirror_no_action'), None)} of the trial states "
@@ -377,6 +457,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         s.insert(4, "measure", col)
         table.append(s)
     table = pd.concat(table, ignore_index=True)
+    wide = readable(table)
     status = (
         thresholds.groupby(["kind", "site", "context"], observed=True)
         .agg(
@@ -411,12 +492,14 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         thresholds=thresholds,
         title="Evoked-action rate (current injected before f)",
         ylabel="evoked-action rate",
+        xlabel="injected current (net-input units)",
     )
     fig_change = plot_dose_response(
         cur_means,
         value="action_change",
         title="Action-change rate (current injected before f)",
         ylabel="action-change rate",
+        xlabel="injected current (net-input units)",
     )
     fig_dvl = plot_direct_vs_loop(dvl)
     rest = curves.drop_duplicates("seed")[["seed", "rest_action", "rest_max_motor", "criterion"]]
@@ -429,6 +512,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             "clamps set each unit to its observed maximum over the trial states. Unit sets per "
             "seed (number of sets and mean units per set):",
             report.table("probe_stimulation_sets", sizes, digits=1),
+            "The classes and the motor receptive fields (level 0.5) per seed:",
+            report.table("probe_stimulation_classes", classes_and_fields(units)),
             f"The visually related mirror units, per seed: action-change rate at the top "
             f"current ({top:g}) injected at step 1 only, step 2 only and both steps, and the "
             "sham (the same pass with no current, which should change nothing):",
@@ -445,9 +530,9 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
                 "Action-change rate against injected current (mean and sd over seeds) per unit "
                 "set, site and context",
             ),
-            "At the top current and at the clamp to the observed maximum (mean over seeds, "
-            "95 % interval bounded to [0, 1]):",
-            report.table("probe_stimulation_top_dose", table),
+            "At the top current and at the clamp to the observed maximum (mean over seeds "
+            "[95 % interval, bounded to [0, 1]]):",
+            report.table("probe_stimulation_top_dose", wide),
             report.table("probe_stimulation_thresholds", status),
             report.figure(
                 "probe_stimulation_direct_vs_loop",
@@ -457,10 +542,10 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
                 "direct path's share of it",
             ),
             report.table("probe_stimulation_direct_vs_loop", dvl_table),
-            f"The resting network (zero vision and language) is not quiet: its SOM always "
-            f"has a winner, whose HM weights drive the motor units; its largest motor "
-            f"activation reaches the action criterion (the {CRITERION_QUANTILE:.0%} quantile "
-            f"of normal performance) in {acts} of {len(rest)} seeds.",
+            f"The resting network (zero vision and language) still has a SOM winner, whose "
+            f"HM weights drive the motor units; its largest motor activation reaches the "
+            f"action criterion (the {CRITERION_QUANTILE:.0%} quantile of normal performance) "
+            f"in {acts} of {len(rest)} seeds.",
             interpretation(means, values, thresholds),
         ]
     )

@@ -209,7 +209,7 @@ def open_loop_frames(
         )
     margin = switch_margin(contexts[PRIMARY[0]], primary)
     som_doses = doses * margin
-    parts = []
+    parts, labels = [], []
     for word in WORDS:
         for b in [*contexts, "rest"]:
             if b == word:
@@ -223,17 +223,16 @@ def open_loop_frames(
                 for site in ("SOM.distance",) if area == "SOM" else HM_SITES:
                     d = som_doses if area == "SOM" else doses
                     label = f"{area} {kind} units" + ("" if area == "SOM" else f" @ {site}")
-                    f = dose_response(net, ctx, us, d, site, target=target, criterion=criterion)
-                    f.insert(0, "pair", pair)
-                    f.insert(1, "trials", b)
-                    f.insert(2, "word", word)
-                    f.insert(3, "stimulated", label)
-                    f.insert(4, "area", area)
-                    f.insert(5, "kind", kind)
-                    f.insert(6, "repeat", repeat)
-                    f["dose_rel"] = doses
-                    parts.append(f)
-    curves = pd.concat(parts, ignore_index=True)
+                    parts.append(
+                        dose_response(net, ctx, us, d, site, target=target, criterion=criterion)
+                    )
+                    labels.append((pair, b, word, label, area, kind, repeat))
+    front = pd.DataFrame(
+        np.repeat(np.array(labels, dtype=object), doses.size, axis=0),
+        columns=["pair", "trials", "word", "stimulated", "area", "kind", "repeat"],
+    ).astype({"repeat": np.int64})
+    curves = pd.concat([front, pd.concat(parts, ignore_index=True)], axis=1)
+    curves["dose_rel"] = np.tile(doses, len(parts))
     curves["switch_margin"] = margin
     curves["winner_margin"] = winner_margin(all_trials)
     curves["criterion"] = criterion

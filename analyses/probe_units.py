@@ -280,8 +280,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
         f"which holds {100 * loc_all['expected'].mean():.1f} % of the units (log2 "
         f"enrichment {_ci(np.log2(loc_all['enrichment']), None, '.2f')}). Canonical units "
         f"are enriched in the union of the motor fields with a log odds ratio of "
-        f"{_ci(log_or, None, '.2f')}: a consistency check, since the fields are the units "
-        "that drive execution by construction."
+        f"{_ci(log_or, None, '.2f')} (positive: enriched; the paper's canonical neurons are "
+        "the field units), tested over seeds in the claims table."
     )
     strict = cong[(cong["by"] == "action") & (cong["category"] == "strictly")]
     text3 = (

@@ -47,11 +47,9 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "the units in the motor units' RFs correspond to the canonical motor neurons, which "
             "do not have mirror properties (sec. 4)",
             "log odds ratio of canonical vs other modulated units inside vs outside the union "
-            "of the motor receptive fields",
-            "consistency check",
+            "of the motor receptive fields (the field's classes)",
+            "claim",
             "log odds ratio",
-            why="the fields are defined by W_td onto the motor rows, which is what makes a "
-            "unit drive execution; canonical by construction",
         ),
     ),
     "probe_selectivity": (
@@ -59,7 +57,8 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "som_bindings",
             "Different SOM units establish different bindings and thereby mediate "
             "behaviour-modulated state-action pairings (sec. 3)",
-            "behaviour purity of the SOM units' execution wins minus its label-shuffle null",
+            "behaviour purity of the SOM units' execution wins minus its episode-label-shuffle "
+            "null mean",
             "consistency check",
             "purity minus null",
             why="in execution the word is an input of the SOM: purity follows from the input",
@@ -69,7 +68,7 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "Different SOM units establish different bindings and thereby mediate "
             "behaviour-modulated state-action pairings (sec. 3), without the word as input",
             "behaviour purity of the SOM units' observation wins (no language input) minus "
-            "its label-shuffle null",
+            "its episode-label-shuffle null mean",
             "claim",
             "purity minus null",
         ),
@@ -77,7 +76,8 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "som_topography",
             "As one progresses along the SOM area the units' RFs change from the 'left' to the "
             "'forward' motor unit (Fig. 4b)",
-            "neighbour agreement of the SOM units' preferred produced action minus its null",
+            "neighbour agreement of the SOM units' preferred produced action minus its null "
+            "mean (labels shuffled among units of the same preferred behaviour)",
             "consistency check",
             "agreement minus null",
             why="a SOM is topographic by construction: neighbours share inputs, so actions",
@@ -89,18 +89,20 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "The activation patterns on the HM area are very similar between recognition and "
             "performance (sec. 3)",
             "partial Spearman correlation of the HM RDMs of execution and observation with "
-            "the RDM of the vision code partialled out",
+            "the RDMs of the vision code (of each condition's cells) partialled out",
             "claim",
             "partial Spearman rho",
+            bounds=(-1.0, 1.0),
         ),
         Claim(
             "rsa_som",
             "The activation patterns on the SOM area are very similar between recognition and "
             "performance (sec. 3)",
             "partial Spearman correlation of the SOM RDMs of execution and observation with "
-            "the RDM of the vision code partialled out",
+            "the RDMs of the vision code (of each condition's cells) partialled out",
             "claim",
             "partial Spearman rho",
+            bounds=(-1.0, 1.0),
         ),
         Claim(
             "rsa_hm_raw",
@@ -118,8 +120,9 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "stim_mirror_no_action",
             "if the visually related mirror neurons alone are activated ... no motor action "
             "would take place (sec. 4)",
-            "action-change rate when current is injected into every mirror unit at both "
-            "performance steps, minus the sham rate",
+            "action-change rate when the top current is injected into every visually related "
+            "mirror unit (class 'mirror' outside every motor receptive field) at both "
+            "performance steps, trial states, minus the sham rate",
             "claim",
             "action-change rate minus sham",
             test="equivalence",
@@ -129,8 +132,8 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "stim_mirror_no_action_step1",
             "no motor action would take place (current at performance step 1, through the SOM "
             "loop)",
-            "action-change rate when current is injected into every mirror unit at step 1, "
-            "minus the sham rate",
+            "action-change rate when the top current is injected into every visually related "
+            "mirror unit at step 1 only, trial states, minus the sham rate",
             "claim",
             "action-change rate minus sham",
             test="equivalence",
@@ -139,8 +142,8 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
         Claim(
             "stim_mirror_no_action_resting",
             "no motor action would take place (the resting network)",
-            "action-change rate of the resting network when current is injected into every "
-            "mirror unit at both steps",
+            "action-change rate of the resting network when the top current is injected into "
+            "every visually related mirror unit at both steps, minus the sham rate",
             "claim",
             "action-change rate",
             test="equivalence",
@@ -148,17 +151,20 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
         ),
         Claim(
             "stim_canonical_vs_mirror",
-            "mirror stimulation evokes no motor action where canonical stimulation does (sec. 4)",
-            "evoked-action rate of canonical sets minus that of size-matched mirror sets "
-            "(current at both steps)",
-            "claim",
+            "mirror stimulation evokes no motor action where stimulation of the canonical "
+            "neurons (the units of the motor receptive fields, sec. 4) does",
+            "evoked-action rate of the motor-field sets minus that of size-matched visually "
+            "related mirror sets (trial states, top current at both steps, means over sets)",
+            "consistency check",
             "difference in evoked-action rate",
+            why="the fields are the units whose W_td weights onto a motor row are large, so "
+            "current into them drives that motor unit by construction: a positive control",
         ),
         Claim(
             "stim_gain_ratio",
             "neurons downstream would not be directly excited (per unit)",
-            "log ratio of the mean output-potent gain ||W_td[motor, u]|| of canonical units "
-            "over mirror units",
+            "log ratio of the mean output-potent gain ||W_td[motor, u]|| of the motor-field "
+            "units over the visually related mirror units (outside every motor field)",
             "consistency check",
             "log gain ratio",
             why="the gain is computed from the W_td that defines the receptive fields and so "
@@ -167,8 +173,9 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
         Claim(
             "stim_involuntary",
             "F5: stimulation of neurons leads to involuntary limb movements (sec. 2)",
-            "rate at which current into a canonical set evokes the set's own motor unit in "
-            "the resting network, minus 0.5",
+            "rate at which current into a motor-field set evokes the set's own motor unit in "
+            "the resting network (current at both steps; sets whose motor unit is already the "
+            "resting action are not counted)",
             "analogy",
             "evoked-action rate",
             null_value=0.5,
@@ -182,7 +189,7 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "F6 rather acts as a switch, facilitating or suppressing the effects of F5 unit "
             "activations (sec. 2)",
             "rate of switching to the 'go' action when the 'go' SOM units are excited during "
-            "'pick' trial states, minus 0.5",
+            "'pick' trial states",
             "analogy",
             "switch rate",
             null_value=0.5,
@@ -216,8 +223,9 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "lesion_rf_dissociation",
             "The decisive influence on the motor action is localised on smaller regions on "
             "the HM area, as defined by the motor units' receptive fields (sec. 4)",
-            "(performance deficit - recognition deficit) after lesioning the motor units' "
-            "receptive fields minus the same after size-matched random lesions",
+            "(performance deficit - recognition deficit) after lesioning the union of the "
+            "motor units' receptive fields minus the mean of the same over size-matched random "
+            "lesions; each deficit is the share of the way from the intact score to chance lost",
             "claim",
             "difference of dissociations",
         ),
@@ -225,8 +233,9 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "lesion_canonical_dissociation",
             "The units in these regions correspond to the canonical motor neurons, which do "
             "not have mirror neuron properties (sec. 4)",
-            "(performance deficit - recognition deficit) after lesioning the canonical units "
-            "minus the same after lesioning size-matched mirror units",
+            "(performance deficit - recognition deficit) of the canonical lesion minus that of "
+            "the mirror lesion at equal size: the larger class enters as the mean over random "
+            "subsets of the smaller's size; NaN if either class is empty",
             "claim",
             "difference of dissociations",
         ),
@@ -234,9 +243,9 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "lesion_rf_action_specific",
             "HM area is directly linked to the motor output and identifiable groups of neurons "
             "activate specific motor units (sec. 4)",
-            "mean deficit of action a after lesioning action a's receptive field minus the "
-            "mean deficit of the other actions (diagonal minus off-diagonal of the 4 x 4 "
-            "table)",
+            "mean over the 4 fields of the change (lesioned - intact) in errors per 1000 steps "
+            "whose teacher's action is the field's own motor unit, minus the mean of the same "
+            "change over the 12 (field, other action) cells",
             "claim",
             "diagonal minus off-diagonal deficit",
         ),
@@ -291,3 +300,20 @@ def section_values(section: str, values: pd.DataFrame) -> list[dict[str, object]
         )
     out = table[list(VALUE_COLUMNS)].astype({"claim": str, "seed": np.int64, "value": np.float64})
     return out.to_dict(orient="records")
+
+
+def markdown() -> str:
+    """The registry as the Markdown table of ``docs/paper_to_code.md`` (kept in sync by a test)."""
+    lines = [
+        "| key | section | kind | the paper (or the statement) | per-seed quantity | test |",
+        "|---|---|---|---|---|---|",
+    ]
+    for section, claims in REGISTRY.items():
+        for c in claims:
+            cells = (c.key, section, c.kind, c.sentence, c.quantity, c.describe_test())
+            lines.append("| " + " | ".join(x.replace("|", "/") for x in cells) + " |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(markdown())

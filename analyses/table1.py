@@ -17,7 +17,7 @@ import pandas as pd
 from mirror_analysis.claims import interval
 from mirror_analysis.encoding import WORDS
 from mirror_analysis.experiments import format_table1, table1_counts, table1_protocol
-from mirror_analysis.plots import plot_table1
+from mirror_analysis.plots.table1 import plot_table1_summary
 from mirror_analysis.statistics import SUMMARY_COLUMNS, summarise
 from sim_bullet.placements import COLUMNS, PLACEMENTS, place
 
@@ -41,11 +41,12 @@ def summarise_over_seeds(
     """The report's interval over seeds of a per-seed ``value``, per group of ``by``.
 
     One value per seed and group (the mean of a seed's rows; NaN values are dropped, a
-    group without any value gets NaN). Unbounded quantities (e.g. Table 1's errors per
-    1000 steps) get the Student-t interval of
+    group without any value gets NaN). Unbounded quantities get the Student-t interval of
     :func:`mirror_analysis.statistics.summarise`; a quantity in a bounded range (a rate,
-    share or fraction: ``bounds=(0, 1)``) the Student-t interval on the logit scale of
-    :func:`mirror_analysis.claims.interval`, which stays inside the range.
+    share or fraction: ``bounds=(0, 1)``; Table 1's errors per 1000 steps: ``(0, 1000)``)
+    the Student-t interval on the logit scale of :func:`mirror_analysis.claims.interval`,
+    which stays inside the range. Every section that reports the same quantity uses this
+    function with the same bounds, so the numbers agree across the report.
 
     Returns
     -------
@@ -140,9 +141,16 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
     steps = frames["table1_steps"]
     counts = table1_counts(steps, by=["seed"])
-    summary = summarise_over_seeds(counts, "errors", ["behaviour"])
+    n_steps = int(counts["steps"].max())
+    # an error count is a rate of its steps: its interval stays in [0, steps]
+    summary = summarise_over_seeds(counts, "errors", ["behaviour"], bounds=(0, n_steps))
     mean = summary.set_index("behaviour")["mean"]
-    n_steps = int(steps.groupby(["seed", "behaviour"]).size().iloc[0])
+    per_1000 = summarise_over_seeds(
+        counts.assign(errors_per_1000=1000.0 * counts["errors"] / counts["steps"]),
+        "errors_per_1000",
+        ["behaviour"],
+        bounds=(0, 1000),
+    )
     units = [c for c in counts.columns if c.startswith(("minus_", "plus_"))]
     per_unit = counts.groupby("behaviour", sort=False)[units].mean().reset_index()
     best, worst = mean.idxmin(), mean.idxmax()
@@ -163,9 +171,10 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.table("table1_units_mean", per_unit, digits=1),
             report.figure(
                 "table1",
-                plot_table1(counts),
-                "Table 1 errors per behaviour across seeds (95 % "
-                "t interval); the paper's figures as markers",
+                plot_table1_summary(per_1000),
+                "Table 1 errors per 1000 steps per behaviour across seeds (95 % Student-t "
+                "interval on the logit scale of [0, 1000], as in the table); the paper's "
+                "figures as markers",
             ),
             interpretation,
         ]

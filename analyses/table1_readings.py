@@ -26,13 +26,13 @@ from mirror_analysis.experiments import (
     table1_protocol,
 )
 from mirror_analysis.plots.table1 import plot_table1_readings
-from mirror_analysis.statistics import summarise
 from sim_bullet.placements import PLACEMENTS
 
 from . import table1
 from .common import LITERAL_SIGMA_KNOTS, Subject, cached_frame
 from .entry import entry_points
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "table1_readings"
 TITLE = "Table 1: the readings of the paper's test"
@@ -85,11 +85,14 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
 
 # -- across seeds -------------------------------------------------------------------------
 def sensitivity(steps: pd.DataFrame) -> pd.DataFrame:
-    """Errors per reading x behaviour (mean over seeds, 95 % t interval) and the most
+    """Errors per reading x behaviour (mean over seeds, 95 % interval on the logit scale of
+    [0, steps], as Table 1 everywhere: :func:`analyses.table1.summarise_over_seeds`) and the most
     failing unit (largest mean count over seeds; ties to the first unit, '-' before '+')."""
     by = ["network", "reading"]
     counts = table1_counts(steps, by=[*by, "seed"])
-    summary = summarise(counts, "errors", [*by, "behaviour"])
+    summary = summarise_over_seeds(
+        counts, "errors", [*by, "behaviour"], bounds=(0, int(counts["steps"].max()))
+    )
     keys = [*by, "behaviour"]
     grouped = counts.groupby(keys, sort=False)
     steps_per = grouped["steps"].mean().rename("steps")
@@ -226,14 +229,16 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             readings,
             primary,
             f"Errors per {n_steps} steps per behaviour, mean over "
-            f"{int(table['seeds'].max())} seed(s) with a 95 % t interval, and the most "
+            f"{int(table['seeds'].max())} seed(s) with a 95 % interval (Student-t on the logit "
+            f"scale of [0, {n_steps}], as everywhere in the report), and the most "
             "failing unit (largest mean count; '-' wrongly inactive, '+' wrongly active):",
             report.table("table1_sensitivity", table, digits=1),
             report.table("table1_sensitivity_facts", checks, digits=1),
             report.figure(
                 "table1_readings",
-                plot_table1_readings(data=counts, hue="reading", order=order),
-                "Table 1 errors per reading and behaviour across seeds (95 % t interval); "
+                plot_table1_readings(data=counts, hue="reading", order=order, bounded=True),
+                "Table 1 errors per reading and behaviour across seeds (95 % interval, logit "
+                "scale); "
                 "the paper's figures as markers",
             ),
             "Which of the paper's facts hold under each reading:\n\n" + sentences,

@@ -31,7 +31,6 @@ import pandas as pd
 from ._validation import as_float_array, check_int, check_rng, check_table
 from .config import CodeConfig
 from .encoding import ACTIONS, WORDS, encode_motor, encode_vision
-from .statistics import bootstrap_ci
 
 #: The paper's Table 1: behaviour -> (errors in 1000 steps, most failing unit, sign, count).
 PAPER_TABLE1: dict[str, tuple[int, str, str, int]] = {
@@ -869,51 +868,6 @@ def recognition_error_tables(
         "fraction_high",
     ]
     return errors, pd.DataFrame(conf_rows, columns=conf_cols)
-
-
-def pool_over_seeds(
-    frame: pd.DataFrame,
-    value: str,
-    by: Sequence[str],
-    n_boot: int,
-    rng: np.random.Generator,
-    *,
-    seed: str = "seed",
-    confidence: float = 0.95,
-) -> pd.DataFrame:
-    """Mean over seeds of ``value`` per group with a percentile-bootstrap interval over seeds.
-
-    Seeds are the subjects: each seed's value is one observation, resampled with
-    :func:`mirror_analysis.statistics.bootstrap_ci` (groups in sorted order, one ``rng``).
-
-    Returns
-    -------
-    pandas.DataFrame
-        ``by + [mean, ci_low, ci_high, n]`` (``n`` seeds; the bounds are NaN for one seed).
-    """
-    by = list(by)
-    frame = check_table(frame, [seed, value, *by], "frame")
-    n_boot = check_int(n_boot, "n_boot")
-    rng = check_rng(rng)
-    _check_confidence(confidence)
-    rows = []
-    groups = frame.groupby(by, sort=True, dropna=False) if by else [((), frame)]
-    for key, group in groups:
-        key = key if isinstance(key, tuple) else (key,)
-        per_seed = group.groupby(seed, sort=True)[value].mean().to_numpy(np.float64)
-        per_seed = per_seed[np.isfinite(per_seed)]
-        if per_seed.size == 0:
-            rows.append((*key, np.nan, np.nan, np.nan, 0))
-            continue
-        mean, low, high = bootstrap_ci(per_seed, np.mean, n_boot, confidence, rng=rng)
-        rows.append((*key, mean, low, high, int(per_seed.size)))
-    out = pd.DataFrame(rows, columns=[*by, "mean", "ci_low", "ci_high", "n"])
-    if "behaviour" in by:  # the paper's order, 'all' (or anything else) last
-        rank = out["behaviour"].map({w: k for k, w in enumerate(WORDS)}).fillna(len(WORDS))
-        keys = [*by[: by.index("behaviour")], "_rank"]
-        out = out.assign(_rank=rank).sort_values(keys, kind="stable").drop(columns="_rank")
-        out = out.reset_index(drop=True)
-    return out
 
 
 def worst_unit_agreement(

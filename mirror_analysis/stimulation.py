@@ -435,12 +435,23 @@ def stimulate(
     units = as_units(units, site_size(net, site), allow_empty=False)
     dose = float(check_doses([dose], "dose")[0])
     mode = _check_mode(site, mode, np.array([dose]))
+    return _stimulate(net, ctx, site, units, dose, mode, reference)
+
+
+def _stimulate(
+    net: MirrorNetwork,
+    ctx: Context,
+    site: str,
+    units: np.ndarray,
+    dose: float,
+    mode: str,
+    reference: Context | None,
+) -> Stimulated:
+    """:func:`stimulate` on checked arguments."""
     if site == "SOM.distance":
-        net.perturbations(stimulation(site, units, dose))  # checked like any perturbation
         value = _som_dose(dose)
         return _resume(net, ctx, lambda d: _add_columns(d, units, value))
     levels = clamp_levels(reference or ctx, site, units, dose) if mode == "clamp" else None
-    net.perturbations(stimulation(site, units, dose, mode, levels))
     drives = {s: (mode, dose if levels is None else levels[s]) for s in HM_STEPS[site]}
     return _hm_pass(net, ctx, units, drives)
 
@@ -553,40 +564,71 @@ def dose_response(
     crit = float(criterion)
     if np.isinf(crit):
         raise ValueError(f"criterion must be finite or NaN, got {criterion!r}")
+    net.perturbations(stimulation(site, units, 0.0, mode, _zero_levels(site, units)))
+    return pd.DataFrame(_dose_columns(net, ctx, units, doses, site, target, crit, mode, reference))
+
+
+def _dose_columns(
+    net: MirrorNetwork,
+    ctx: Context,
+    units: np.ndarray,
+    doses: np.ndarray,
+    site: str,
+    target: str | Sequence[str] | np.ndarray | None,
+    crit: float,
+    mode: str,
+    reference: Context | None,
+) -> dict[str, np.ndarray]:
+    """:func:`dose_response` on checked arguments, as columns."""
     base = ctx.unstimulated(net)
     tgt = _targets(target, ctx.n)
     eligible = None if tgt is None else base.action != tgt
-    rows = []
+    cols: dict[str, list[float]] = {m: [] for m in MEASURES}
     for dose in doses:
-        out = stimulate(net, ctx, site, units, dose, mode=mode, reference=reference)
-        changed = out.action != base.action
+        out = _stimulate(net, ctx, site, units, float(dose), mode, reference)
         if eligible is None or not eligible.any():
             target_rate = float("nan")
         else:
             target_rate = float(np.mean(out.action[eligible] == tgt[eligible]))
-        rows.append(
-            {
-                "dose": float(dose),
-                "motor_change": float(np.abs(out.motor - base.motor).max(axis=1).mean()),
-                "action_change": float(changed.mean()),
-                "target_rate": target_rate,
-                "winner_change": float(np.mean(out.winner != base.winner)),
-                "action_taken": (
-                    float(np.mean(out.motor.max(axis=1) >= crit))
-                    if np.isfinite(crit)
-                    else float("nan")
-                ),
-                "direct_motor_change": float(np.mean(out.direct)),
-            }
+        cols["motor_change"].append(float(np.abs(out.motor - base.motor).max(axis=1).mean()))
+        cols["action_change"].append(float(np.mean(out.action != base.action)))
+        cols["target_rate"].append(target_rate)
+        cols["winner_change"].append(float(np.mean(out.winner != base.winner)))
+        cols["action_taken"].append(
+            float(np.mean(out.motor.max(axis=1) >= crit)) if np.isfinite(crit) else float("nan")
         )
-    frame = pd.DataFrame(rows)
-    frame.insert(0, "context", ctx.name)
-    frame.insert(1, "site", site)
-    frame.insert(2, "mode", mode)
-    frame.insert(3, "n_units", int(units.size))
-    frame.insert(4, "n_states", ctx.n)
-    frame.insert(5, "n_eligible", 0 if eligible is None else int(eligible.sum()))
-    return frame
+        cols["direct_motor_change"].append(float(np.mean(out.direct)))
+    return _curve_columns(ctx, site, mode, units, eligible, doses, cols)
+
+
+def _curve_columns(
+    ctx: Context,
+    site: str,
+    mode: str,
+    units: np.ndarray,
+    eligible: np.ndarray | None,
+    doses: np.ndarray,
+    cols: dict[str, list[float]],
+) -> dict[str, np.ndarray]:
+    """The columns of :func:`dose_response`, as arrays of one entry per dose."""
+    n = doses.size
+    return {
+        "context": np.full(n, ctx.name, dtype=object),
+        "site": np.full(n, site, dtype=object),
+        "mode": np.full(n, mode, dtype=object),
+        "n_units": np.full(n, units.size, dtype=np.int64),
+        "n_states": np.full(n, ctx.n, dtype=np.int64),
+        "n_eligible": np.full(n, 0 if eligible is None else int(eligible.sum()), dtype=np.int64),
+        "dose": doses,
+        **{k: np.asarray(v, dtype=np.float64) for k, v in cols.items()},
+    }
+
+
+def _zero_levels(site: str, units: np.ndarray) -> dict[str, np.ndarray] | None:
+    """Placeholder clamp levels, to check a stimulation's perturbations once."""
+    if site == "SOM.distance":
+        return None
+    return {s: np.zeros(units.size) for s in HM_STEPS[site]}
 
 
 def electrode_survey(
@@ -852,8 +894,10 @@ def stimulation_sets(
         field with canonical units in it), ``'mirror'`` (visually related mirror units
         drawn without replacement, as many as that field's canonical set, ``repeats``
         times), ``'random'`` (any HM units, same sizes), ``'mirror_all'`` (every visually
-        related mirror unit at once, field ``'all'``) and, only when some mirror unit lies
-        in a motor field, ``'mirror_class'`` (every mirror unit, field ``'all'``).
+        related mirror unit at once, field ``'all'``), only when some mirror unit lies in a
+        motor field ``'mirror_class'`` (every mirror unit, field ``'all'``), and ``'field'``
+        (every unit of each motor field, whatever its class: the positive control; no
+        random draw, so the other sets do not depend on it).
     """
     check_rng(rng)
     repeats = check_int(repeats, "repeats")
@@ -883,10 +927,13 @@ def stimulation_sets(
                 rows.append((f"mirror/{action}/{r}", "mirror", action, r, np.sort(pick)))
             pick = rng.choice(n_hidden, size=group.size, replace=False)
             rows.append((f"random/{action}/{r}", "random", action, r, np.sort(pick)))
+    for a, action in enumerate(ACTIONS):  # the positive control: every unit of the field
+        if fields[a].any():
+            rows.append((f"field/{action}", "field", action, 0, np.flatnonzero(fields[a])))
     if not rows:
         raise ValueError(
-            "no unit set to stimulate: no visually related mirror unit and no canonical unit "
-            "inside a motor field"
+            "no unit set to stimulate: no mirror unit, no canonical unit inside a motor field "
+            "and no unit in any field"
         )
     return pd.DataFrame(
         [(sid, kind, field, rep, int(u)) for sid, kind, field, rep, us in rows for u in us],
@@ -920,37 +967,36 @@ def set_curves(
     check_table(sets, need, "sets")
     doses = check_doses(doses)
     sites = [check_choice(s, "stimulation site", STIM_SITES) for s in sites]
-    parts = []
+    modes = [_check_mode(site, mode, doses) for site in sites]
+    crit = float(criterion)
+    if np.isinf(crit):
+        raise ValueError(f"criterion must be finite or NaN, got {criterion!r}")
+    parts: list[dict[str, np.ndarray]] = []
+    labels = []
     for set_id, members in sets.groupby("set_id", sort=False):
-        units = members["unit"].to_numpy(np.int64)
         first = members.iloc[0]
-        for site in sites:
+        for site, how in zip(sites, modes, strict=True):
+            units = as_units(members["unit"].to_numpy(np.int64), site_size(net, site), "set")
             own = target_action(net, units) if site != "SOM.distance" else None
             for name, ctx in contexts.items():
                 target = (targets or {}).get(name, own)
-                frame = dose_response(
-                    net,
-                    ctx,
-                    units,
-                    doses,
-                    site,
-                    target=target,
-                    criterion=criterion,
-                    mode=mode,
-                    reference=reference,
+                parts.append(
+                    _dose_columns(net, ctx, units, doses, site, target, crit, how, reference)
                 )
                 label = (
                     target
                     if isinstance(target, str)
                     else ("per state" if target is not None else "")
                 )
-                frame.insert(0, "set_id", set_id)
-                frame.insert(1, "kind", first["kind"])
-                frame.insert(2, "field", first["field"])
-                frame.insert(3, "repeat", int(first["repeat"]))
-                frame.insert(4, "target", label)
-                parts.append(frame)
-    return pd.concat(parts, ignore_index=True)
+                labels.append((set_id, first["kind"], first["field"], int(first["repeat"]), label))
+    reps = np.full(len(parts), doses.size)
+    front = {
+        col: np.repeat(np.array([lab[i] for lab in labels], dtype=object), reps)
+        for i, col in enumerate(("set_id", "kind", "field", "repeat", "target"))
+    }
+    front["repeat"] = front["repeat"].astype(np.int64)
+    body = {k: np.concatenate([part[k] for part in parts]) for k in parts[0]}
+    return pd.DataFrame({**front, **body})
 
 
 # -- the F6 switch ---------------------------------------------------------------------------

@@ -18,14 +18,13 @@ from mirror_analysis.encoding import ACTIONS, WORDS
 from mirror_analysis.experiments import (
     action_confusion,
     confusion,
-    pool_over_seeds,
     recognition_error_tables,
     table1_counts,
     table1_error_tables,
     worst_unit_agreement,
 )
 from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
-from mirror_analysis.statistics import bootstrap_ci, summarise
+from mirror_analysis.statistics import summarise
 
 HAND = hand_table1_steps()
 
@@ -145,26 +144,6 @@ def test_resampling_whole_episodes_widens_the_interval_of_correlated_steps(rng):
 
 
 # -- across seeds -----------------------------------------------------------------------------
-def test_pool_over_seeds_uses_the_bootstrap_over_seed_values():
-    frame = pd.DataFrame(
-        {
-            "seed": [0, 1, 2, 0, 1, 2],
-            "behaviour": ["pick"] * 3 + ["go"] * 3,
-            "value": [1.0, 2.0, 6.0, 3.0, 3.0, 3.0],
-        }
-    )
-    out = pool_over_seeds(frame, "value", ["behaviour"], 500, np.random.default_rng(2))
-    assert out["behaviour"].tolist() == ["go", "pick"]
-    go = out.iloc[0]
-    assert (go["mean"], go["ci_low"], go["ci_high"], go["n"]) == (3.0, 3.0, 3.0, 3)
-    rng = np.random.default_rng(2)
-    bootstrap_ci([3.0, 3.0, 3.0], np.mean, 500, rng=rng)  # the 'go' group draws first
-    ref = bootstrap_ci([1.0, 2.0, 6.0], np.mean, 500, rng=rng)
-    assert tuple(out.iloc[1][["mean", "ci_low", "ci_high"]]) == pytest.approx(ref)
-    one = pool_over_seeds(frame[frame["seed"] == 0], "value", ["behaviour"], 50, rng)
-    assert one["ci_low"].isna().all() and (one["n"] == 1).all()
-
-
 def test_worst_unit_agreement_counts_seeds_on_the_papers_unit():
     errors = pd.DataFrame(
         {
@@ -217,8 +196,6 @@ def test_bad_input_is_refused(rng):
         recognition_error_tables(steps, 10, rng, cluster="trial")
     with pytest.raises(ValueError, match="unknown recognised 'fly'"):
         recognition_error_tables(steps.assign(recognised="fly"), 10, rng)
-    with pytest.raises(ValueError, match="lacks columns"):
-        pool_over_seeds(steps, "value", ["behaviour"], 10, rng)
 
 
 # -- Table 1's cells, intervals ---------------------------------------------------------------
@@ -282,6 +259,27 @@ def test_summary_over_seeds_is_student_t_or_bounded():
     assert b.loc["pick", "n"] == 2 and np.isnan(b.loc["lift", "mean"])
 
 
+def test_table1_figure_draws_the_tables_interval():
+    from mirror_analysis.plots.table1 import plot_table1_summary
+
+    summary = pd.DataFrame(
+        {
+            "behaviour": ["lift", "go", "pick"],
+            "mean": [60.0, 230.0, 533.0],
+            "ci_low": [20.0, 200.0, np.nan],
+            "ci_high": [130.0, 260.0, np.nan],
+            "n": [3, 3, 1],
+        }
+    )
+    fig = plot_table1_summary(summary)
+    ax = fig.axes[0]
+    assert [p.get_height() for p in ax.patches] == pytest.approx([230.0, 533.0, 60.0])
+    bars = next(c for c in ax.containers if hasattr(c, "lines") and c.lines[2])
+    segments = bars.lines[2][0].get_segments()
+    spans = [(seg[0][1], seg[1][1]) for seg in segments]
+    assert spans == pytest.approx([(200.0, 260.0), (533.0, 533.0), (20.0, 130.0)])
+
+
 # -- the report section -----------------------------------------------------------------------
 def test_probe_errors_section_tables_and_claim_values(tmp_path):
     from conftest import tiny_network_config, toy_pair
@@ -295,12 +293,14 @@ def test_probe_errors_section_tables_and_claim_values(tmp_path):
     train, test = toy_pair(7, 300)
     states = states_from_demonstrations(test, 60, np.random.default_rng(0))
     per_seed = {k: [] for k in probe_errors.FRAMES}
+    all_steps = []
     for seed in (0, 1):
         net = MirrorNetwork(tiny_network_config().replace(seed=4 + seed)).fit(train, progress=False)
         sets = {"intact": [], "motor": L.ranked_order(L.output_potency(net))[:20]}
         perf, rec = L.lesion_steps(net, sets, states, test)
         perf.insert(0, "seed", seed)
         rec.insert(0, "seed", seed)
+        all_steps.append(perf)
         rng = np.random.default_rng(seed)
         t_err, t_conf = table1_error_tables(perf, 100, rng, by=["seed", "lesion"])
         r_err, r_conf = recognition_error_tables(
@@ -309,6 +309,7 @@ def test_probe_errors_section_tables_and_claim_values(tmp_path):
         for key, frame in zip(probe_errors.FRAMES, (t_err, t_conf, r_err, r_conf), strict=True):
             per_seed[key].append(frame)
     frames = {f"probe_errors_{k}": pd.concat(v, ignore_index=True) for k, v in per_seed.items()}
+    frames_steps = pd.concat(all_steps, ignore_index=True)
     frames["probe_errors_settings"] = pd.DataFrame({"seed": [0, 1], "n_bootstrap": 100})
     findings = probe_errors.section(Report(tmp_path), frames)
     assert "claims_probe_errors" not in findings
@@ -318,13 +319,18 @@ def test_probe_errors_section_tables_and_claim_values(tmp_path):
     table = pd.DataFrame(findings["probe_errors_table1"])
     assert table["behaviour"].tolist() == list(WORDS)
     assert (table["paper_errors"] == [PAPER_TABLE1[w][0] for w in WORDS]).all()
-    # the Table 1 section's interval: Student-t over the seeds' errors per 1000 steps
-    intact = frames["probe_errors_table1"]
-    intact = intact[intact["lesion"] == "intact"]
-    ref = summarise(intact, "errors_per_1000", ["behaviour"]).set_index("behaviour")
+    # the same numbers as the Table 1 section on the same steps: its interval of the error
+    # counts over seeds, rescaled to 1000 steps, and inside [0, 1000]
+    from analyses import table1
+
+    steps = frames_steps[frames_steps["lesion"] == "intact"]
+    t1 = table1.section(Report(tmp_path / "t1"), {"table1_steps": steps})
+    ref = pd.DataFrame(t1["table1_errors"]).set_index("behaviour")
+    scale = 1000.0 / steps.groupby(["seed", "behaviour"]).size().iloc[0]
     got = table.set_index("behaviour")
     for col, ref_col in (("errors_per_1000", "mean"), ("ci_low", "ci_low"), ("ci_high", "ci_high")):
-        np.testing.assert_allclose(got[col], ref.loc[got.index, ref_col])
+        np.testing.assert_allclose(got[col], scale * ref.loc[got.index, ref_col])
+    assert ((got["ci_low"] >= 0) & (got["ci_high"] <= 1000)).all()
     lesioned = pd.DataFrame(findings["probe_errors_lesions"])
     assert set(lesioned["lesion"]) == {"intact", "motor"}
     text = (tmp_path / "probe_errors.md").read_text()

@@ -134,3 +134,81 @@ def test_perturbed_model_answers_like_the_network_with_its_perturbations(trained
     assert model.config is net.config
     with pytest.raises(ValueError, match="out of range"):
         Perturbed(net, [Perturbation("HM.r", [10_000])])
+
+
+# -- current before the transfer function, per-unit values --------------------------------------
+def _f(x):
+    return 1.0 / (1.0 + 64.0 * np.exp(-2.0 * np.asarray(x, dtype=np.float64)))
+
+
+def test_current_is_injected_into_the_net_input_before_f(trained):
+    net, vision, motor, words = trained
+    units = np.array([3, 40, 77])
+    z = np.concatenate([vision, motor], axis=1).astype(np.float64)
+    rec = net.recognise(vision, motor, perturbations=[Perturbation("HM.r", units, "current", 2.5)])
+    want = _f(z @ net.hm.W_bu.T.astype(np.float64) + 2.5)[:, units]
+    np.testing.assert_allclose(rec.hm_r[:, units], want, rtol=1e-5, atol=1e-7)
+    assert np.all(rec.hm_r <= 1.0)
+    # two currents into the same units add, like two electrodes
+    two = [Perturbation("HM.r1", units, "current", v) for v in (1.0, 1.5)]
+    one = [Perturbation("HM.r1", units, "current", 2.5)]
+    np.testing.assert_array_equal(
+        net.perform(vision, words, perturbations=two).hm_r1,
+        net.perform(vision, words, perturbations=one).hm_r1,
+    )
+    # a clamp acts on the output, after the current, and overrides it
+    both = [
+        Perturbation("HM.r1", units, "current", 3.0),
+        Perturbation("HM.r1", units, "clamp", 0.2),
+    ]
+    r1 = net.perform(vision, words, perturbations=both).hm_r1
+    np.testing.assert_allclose(r1[:, units], 0.2, rtol=1e-6)
+    # at step 2 the drive is f(f^-1(the winner's HM weights) + current)
+    perf = net.perform(vision, words, perturbations=[Perturbation("HM.r2", units, "current", 1.0)])
+    w = net.som.W[perf.som_winner][:, net.layout.hidden.start + units].astype(np.float64)
+    want = _f(np.log(64.0 * w / (1.0 - w)) / 2.0 + 1.0)
+    np.testing.assert_allclose(perf.hm_r2[:, units], want, rtol=1e-4)
+    # a current of 0 leaves step 1 exactly as it was
+    plain = net.perform(vision, words)
+    zero = net.perform(vision, words, perturbations=[Perturbation("HM.r1", units, "current", 0.0)])
+    np.testing.assert_array_equal(zero.hm_r1, plain.hm_r1)
+
+
+def test_inverse_transfer_undoes_f_inside_its_range(trained):
+    net, *_ = trained
+    x = np.linspace(-3.0, 5.0, 41)
+    np.testing.assert_allclose(net.hm.inverse_transfer(net.hm.transfer(x)), x, atol=2e-3)
+    assert net.hm.inverse_transfer(np.array([1 / 65]))[0] == pytest.approx(0.0, abs=1e-5)
+    ends = net.hm.inverse_transfer(np.array([0.0, 1.0]))  # clipped into f's open range
+    np.testing.assert_allclose(ends, np.log([64e-6, 64e6]) / 2.0, rtol=1e-5)
+
+
+def test_per_unit_values_follow_their_units(trained):
+    net, vision, _, words = trained
+    p = Perturbation("HM.r2", [9, 2, 5], "clamp", [0.9, 0.2, 0.5])
+    np.testing.assert_array_equal(p.units, [2, 5, 9])
+    np.testing.assert_array_equal(p.value, [0.2, 0.5, 0.9])
+    perf = net.perform(vision, words, perturbations=[p])
+    np.testing.assert_allclose(
+        perf.hm_r2[:, [2, 5, 9]], np.broadcast_to([0.2, 0.5, 0.9], (len(vision), 3)), rtol=1e-6
+    )
+    assert "values 0.2 .. 0.9" in repr(p)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"site": "SOM.distance", "mode": "current"}, r"before a transfer function.*SOM\.distance"),
+        ({"site": "motor.output", "mode": "current"}, r"before a transfer function"),
+        ({"site": "HM.r", "value": [1.0, 2.0]}, r"one per unit \(3\), got shape \(2,\)"),
+        ({"site": "HM.r", "value": [[1.0, 2.0, 3.0]]}, r"one per unit"),
+        ({"site": "HM.r", "value": [1.0, np.nan, 2.0]}, r"finite number.*nan"),
+        ({"site": "HM.r", "value": "high"}, r"a number or one number per unit"),
+    ],
+)
+def test_bad_currents_and_per_unit_values_are_refused(kwargs, message):
+    args = {"units": [0, 1, 2], "mode": "clamp", **kwargs}
+    with pytest.raises(ValueError, match=message):
+        Perturbation(**args)
+    with pytest.raises(ValueError, match="distinct units"):
+        Perturbation("HM.r", [1, 1, 2], "clamp", [0.1, 0.2, 0.3])

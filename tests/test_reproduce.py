@@ -205,32 +205,32 @@ def test_cli_reports_errors_cleanly(tmp_path, capsys):
     assert "unknown preset 'nope'" in capsys.readouterr().err
 
 
-def test_claims_table_gathers_every_probing_section_and_refuses_none(tmp_path):
+def test_claims_table_tests_the_registry_of_the_sections_that_ran(tmp_path):
+    import numpy as np
+
+    from analyses.registry import section_keys
     from analyses.report import Report
 
     report = Report(tmp_path / "r")
-    claim = {
-        "claim": "c",
-        "test": "t",
-        "statistic": 1.0,
-        "p_value": 0.01,
-        "effect_size": 0.5,
-        "effect_measure": "d",
-        "n": 5,
-    }
-    findings = {
-        "claims_a": [{**claim, "result": "pass"}],
-        "claims_b": [{**claim, "result": "fail"}, {**claim, "result": "pass"}],
-        "claims_c": [{**claim, "n": 1, "result": "needs >= 2 seeds"}],
-        "other": [1],
-    }
-    out = pipeline.claims_section(report, findings)
-    assert len(out["claims"]) == 4
+    keys = section_keys("probe_units")
+    strong = {"most_mirror": 0.9, "rf_localisation": 2.0, "rf_canonical": 3.0}
+    rows = [{"claim": k, "seed": s, "value": strong[k] + 0.01 * s} for k in keys for s in range(10)]
+    out = pipeline.claims_section(
+        report, {"claim_values_probe_units": rows, "other": [1]}, np.random.default_rng(0)
+    )
+    table = {row["claim"]: row for row in out["claims"]}
+    assert set(table) == set(keys)  # only the sections that ran
+    assert table["most_mirror"]["result"] == "pass" and table["most_mirror"]["p_value"] == 2**-10
+    assert table["rf_canonical"]["kind"] == "consistency check"
     text = (tmp_path / "r" / "claims.md").read_text()
-    # the headline counts the testable rows only
-    assert "2 of 3 testable claims pass on these networks. 1 cannot be tested yet" in text
-    with pytest.raises(ValueError, match="no probing section reported a claim"):
-        pipeline.claims_section(report, {"other": 1})
+    # the headline counts the claims only, not the consistency check
+    assert "2 of 2 testable claims of the paper hold" in text
+    few = [r for r in rows if r["seed"] < 2]
+    pipeline.claims_section(report, {"claim_values_probe_units": few}, np.random.default_rng(0))
+    text = (tmp_path / "r" / "claims.md").read_text()
+    assert "0 of 0 testable claims" in text and "needs >= 6 seeds" in text
+    with pytest.raises(ValueError, match="no probing section reported claim values"):
+        pipeline.claims_section(report, {"other": 1}, np.random.default_rng(0))
 
 
 def test_a_later_run_keeps_the_sections_of_an_earlier_one_of_the_same_configuration(tmp_path):

@@ -202,10 +202,13 @@ def plot_dissociation(data: pd.DataFrame) -> Figure:
         Per set: the deficit (0 intact, 1 chance) in performance and in recognition after
         lesioning the whole set, after size-matched random sets and, where drawn, after
         random subsets of the set (mean over seeds, random draws averaged per seed first;
-        95 % t intervals). Crossing lines are a double dissociation.
+        95 % t intervals). Crossing lines are a double dissociation. Sets that are empty
+        (``n_units`` 0) are not drawn.
     """
     need = ["kind", "lesion", "performance_deficit", "recognition_deficit"]
     frame = _with_seed(check_table(data, need))
+    if "n_units" in frame.columns:  # an empty set was not lesioned: nothing to draw
+        frame = frame[frame["n_units"] > 0]
     lesions = list(dict.fromkeys(frame.loc[frame["kind"] == "class", "lesion"]))
     if not lesions:
         raise ValueError("data has no rows of kind 'class': nothing to draw")
@@ -248,7 +251,11 @@ def plot_dissociation(data: pd.DataFrame) -> Figure:
         ax.set_xlim(-0.4, len(TESTS) - 0.6)
         ax.set_title(str(lesion), fontsize=9)
     axes[0][0].set_ylabel("deficit (0 intact, 1 chance)")
-    axes[0][0].legend(fontsize=7, loc="best")
+    legend: dict[str, Any] = {}
+    for ax in axes[0]:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(label, handle)
+    axes[0][0].legend(list(legend.values()), list(legend), fontsize=7, loc="best")
     fig.tight_layout()
     return fig
 

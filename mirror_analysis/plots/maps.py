@@ -120,8 +120,9 @@ def plot_eta_map(
 ) -> Figure:
     """Eta-squared (or any per-unit ``value`` in [0, 1]) on the sheet, one panel per facet.
 
-    ``data`` is a :func:`~mirror_analysis.selectivity.unit_selectivity` table; units with
-    NaN (no variance) are grey.
+    ``data`` is a :func:`~mirror_analysis.selectivity.unit_selectivity` table, whose
+    eta-squared comes from a one-way ANOVA on trial means (episode means for the behaviour,
+    episode x action means for the action); units with NaN (no variance) are grey.
     """
     data = check_table(data, ["row", "col", facet, value])
     if "label" in data.columns:
@@ -140,5 +141,7 @@ def plot_eta_map(
         ax.set_xticks([])
         ax.set_yticks([])
     fig.colorbar(im, ax=list(axes), shrink=0.8, label=value)
-    fig.suptitle(title or f"{value} by {label}", fontsize=10)
+    unit = {"behaviour": "episode means", "action": "episode x action means"}.get(label)
+    default = f"{value} by {label}" + (f" ({unit})" if value == "eta_squared" and unit else "")
+    fig.suptitle(title or default, fontsize=10)
     return fig

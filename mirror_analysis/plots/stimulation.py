@@ -55,10 +55,12 @@ def plot_dose_response(
     thresholds: pd.DataFrame | None = None,
     title: str | None = None,
     ylabel: str | None = None,
+    xlabel: str | None = None,
 ) -> Figure:
     """Dose-response curves: ``value`` against ``x``, one line per ``hue``, panels ``row x col``.
 
-    ``data`` is long form (e.g. one row per seed, set kind, site, context and dose). With
+    ``data`` is long form (e.g. one row per seed, set kind, site, context and dose); a line
+    is the mean over the rows of each point, the band its standard deviation. With
     ``thresholds`` (columns ``hue, col, row, threshold, status``, as from
     :func:`~mirror_analysis.stimulation.dose_thresholds`) the median reached threshold of
     each line is drawn as a dotted vertical line.
@@ -67,21 +69,16 @@ def plot_dose_response(
     hues = list(dict.fromkeys(data[hue]))
     palette = dict(zip(hues, sns.color_palette("colorblind", len(hues)), strict=True))
     fig, axes, panels = _panel_grid(data, row, col, (3.6, 2.8))
-    for ax, (i, j), (r, c), part in panels:
+    for ax, _, (r, c), part in panels:
         part = part.dropna(subset=[value])
-        if len(part):
-            sns.lineplot(
-                data=part,
-                x=x,
-                y=value,
-                hue=hue,
-                palette=palette,
-                errorbar="sd",
-                marker="o",
-                markersize=4,
-                ax=ax,
-                legend=(i == 0 and j == axes.shape[1] - 1),
-            )
+        # mean and sd over the rows of each point (seeds), drawn directly: fast and exact
+        stats = part.groupby([hue, x], sort=False)[value].agg(["mean", "std"]).reset_index()
+        for h, line in stats.groupby(hue, sort=False):
+            line = line.sort_values(x)
+            xs, mean = line[x].to_numpy(float), line["mean"].to_numpy(float)
+            sd = np.nan_to_num(line["std"].to_numpy(float))
+            ax.plot(xs, mean, marker="o", ms=4, color=palette[h], label=str(h))
+            ax.fill_between(xs, mean - sd, mean + sd, color=palette[h], alpha=0.2, lw=0)
         if thresholds is not None and {hue, col, row, "threshold", "status"} <= set(
             thresholds.columns
         ):
@@ -94,13 +91,10 @@ def plot_dose_response(
                 if h in palette:
                     ax.axvline(group["threshold"].median(), ls=":", color=palette[h])
         ax.set_title(f"{r}, {c}", fontsize=9)
-        ax.set_xlabel(x)
+        ax.set_xlabel(xlabel or x)
         ax.set_ylabel(ylabel or value)
-    leg = axes[0, -1].get_legend()
-    if leg is not None:
-        leg.set_title(hue)
-        for text in leg.get_texts():
-            text.set_fontsize(7)
+    handles = [plt.Line2D([], [], color=palette[h], marker="o", ms=4) for h in hues]
+    axes[0, -1].legend(handles, hues, title=hue, fontsize=7, title_fontsize=8)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -110,7 +104,7 @@ def plot_dose_response(
 def plot_direct_vs_loop(
     data: pd.DataFrame, *, value: str = "per_dose", x: str = "kind", hue: str = "path"
 ) -> Figure:
-    """Bars of the motor change per unit dose for each unit set: direct path vs SOM loop.
+    """Bars of the motor change per unit dose for each unit set: direct path, loop, tonic.
 
     ``data`` is long form (one row per seed, set kind and path); bars are means, error bars
     the standard deviation over seeds.
@@ -129,7 +123,7 @@ def plot_direct_vs_loop(
     )
     ax.set_ylabel("max |motor change| per unit dose")
     ax.set_xlabel("stimulated units")
-    ax.set_title("Direct path (output-potent projection) vs loop through the SOM")
+    ax.set_title("Direct path (step 2), loop through the SOM (step 1), both steps")
     ax.legend(fontsize=7, title=None)
     fig.tight_layout()
     return fig

@@ -1,4 +1,9 @@
-"""Table 1 under several readings of the paper's test: errors per reading and behaviour."""
+"""Table 1 figures: errors per behaviour over seeds, and under several readings of the test.
+
+The interval of an error count is Student-t over seeds; with ``bounds`` (e.g. ``(0,
+steps)``: an error count is a rate of its steps) it is taken on the logit scale of that
+range and cannot leave it (:func:`mirror_analysis.claims.interval`).
+"""
 
 from __future__ import annotations
 
@@ -11,9 +16,61 @@ import seaborn as sns
 from matplotlib.figure import Figure
 
 from .._validation import check_table
+from ..claims import interval
 from ..encoding import WORDS
 from ..experiments import PAPER_TABLE1
 from ..statistics import summarise
+
+
+def _bounded_summary(
+    frame: pd.DataFrame, value: str, by: list[str], bounds: tuple[float, float] | None
+) -> pd.DataFrame:
+    """``by + [mean, ci_low, ci_high, n]`` per group: Student-t (``bounds=None``) or within
+    ``bounds`` on the logit scale."""
+    if bounds is None:
+        return summarise(frame, value, by)
+    rows = []
+    for key, group in frame.groupby(by, sort=True):
+        key = key if isinstance(key, tuple) else (key,)
+        mean, low, high = interval(group[value].to_numpy(float), bounds)
+        rows.append((*key, mean, low, high, len(group)))
+    return pd.DataFrame(rows, columns=[*by, "mean", "ci_low", "ci_high", "n"])
+
+
+def plot_table1_summary(
+    summary: pd.DataFrame,
+    paper: Mapping[str, tuple[int, str, str, int]] = PAPER_TABLE1,
+    *,
+    ylabel: str = "errors per 1000 steps",
+) -> Figure:
+    """Table 1 over seeds from its summary: mean errors per behaviour as bars, the interval as
+    error bars, the paper's figures as markers.
+
+    ``summary`` has one row per behaviour with ``behaviour, mean, ci_low, ci_high, n`` (e.g.
+    :func:`analyses.table1.summarise_over_seeds`), in the paper's unit (errors per 1000
+    steps), so the figure shows exactly the interval of the table beside it. Rows with NaN
+    bounds (one seed) get no error bar.
+    """
+    check_table(summary, ("behaviour", "mean", "ci_low", "ci_high", "n"))
+    order = [w for w in WORDS if w in set(summary["behaviour"])]
+    rows = summary.set_index("behaviour").loc[order]
+    fig, ax = plt.subplots(figsize=(4.5, 3.4))
+    x = np.arange(len(order))
+    mean = rows["mean"].to_numpy(float)
+    low = (rows["mean"] - rows["ci_low"]).fillna(0.0).to_numpy(float)
+    high = (rows["ci_high"] - rows["mean"]).fillna(0.0).to_numpy(float)
+    ax.bar(x, mean, color="0.6", label=f"this model (n={int(rows['n'].max())} seeds)")
+    ax.errorbar(x, mean, yerr=[low, high], fmt="none", ecolor="k", capsize=4)
+    ref = [paper[w][0] if w in paper else np.nan for w in order]
+    ax.plot(x, ref, "D", color="tab:red", label="paper", markersize=7)
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"'{w}'" for w in order])
+    ax.set_ylabel(ylabel)
+    ax.set_title("Performance errors (cf. Table 1), mean and 95 % CI")
+    top = np.nanmax([*rows["ci_high"].fillna(rows["mean"]).to_numpy(float), *ref, 1.0])
+    ax.set_ylim(0.0, 1.3 * top)
+    ax.legend(fontsize=8, loc="upper left")
+    return fig
 
 
 def plot_table1_readings(
@@ -24,8 +81,10 @@ def plot_table1_readings(
     value: str = "errors",
     order: Sequence[str] | None = None,
     per_steps: float | None = 1000.0,
+    bounded: bool = False,
 ) -> Figure:
-    """Errors per behaviour for every ``hue`` level (e.g. reading): mean, 95 % t interval,
+    """Errors per behaviour for every ``hue`` level (e.g. reading): mean, 95 % interval over
+    seeds (Student-t; with ``bounded`` on the logit scale of ``[0, per_steps]``, inside it),
     the paper's figures as markers.
 
     ``data`` is long form with ``behaviour``, ``hue`` and ``value``, one row per seed (e.g.
@@ -43,7 +102,11 @@ def plot_table1_readings(
     unknown = sorted(set(frame[hue]) - set(levels))
     if unknown:
         raise ValueError(f"{hue} levels {unknown} are not in order={levels}")
-    summary = summarise(frame, value, [hue, "behaviour"]).set_index([hue, "behaviour"])
+    if bounded and (per_steps is None or "steps" not in frame.columns):
+        raise ValueError("bounded=True needs a 'steps' column and per_steps (the range)")
+    bounds = (0.0, float(per_steps)) if bounded else None
+    summary = _bounded_summary(frame, value, [hue, "behaviour"], bounds)
+    summary = summary.set_index([hue, "behaviour"])
     words = [w for w in WORDS if w in set(frame["behaviour"])]
     colours = sns.color_palette("colorblind", len(levels))
     fig, ax = plt.subplots(figsize=(2.8 + 0.45 * len(levels) * len(words), 3.6))
