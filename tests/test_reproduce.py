@@ -64,18 +64,18 @@ def test_quick_preset_end_to_end_writes_the_whole_report(tmp_path, _isolated_cac
         assert section.splitlines()[0] in index, name
         assert "![" in section or name == pipeline.CLAIMS, f"{name} has no figure"
     claims = pd.read_csv(out / "tables" / "claims.csv")
-    assert len(claims) >= 10
-    # with too few seeds for an exact test the row says how many it needs
-    results = set(claims["result"])
-    assert results <= {"pass", "fail", "needs >= 2 seeds", "needs >= 5 seeds"}, results
-    assert "testable claims pass on these networks" in (out / "claims.md").read_text()
+    checks = pd.read_csv(out / "tables" / "claims_consistency_check.csv")
+    analogies = pd.read_csv(out / "tables" / "claims_analogy.csv")
+    assert len(claims) == 15 and len(checks) == 5 and len(analogies) == 4
+    # one seed cannot reach the first Holm step of any family: every row says so
+    assert set(claims["result"]) == {"needs >= 9 seeds"}
+    assert set(checks["result"]) == set(analogies["result"]) == {"needs >= 7 seeds"}
+    assert "0 of 0 testable claims of the paper hold" in (out / "claims.md").read_text()
     defined = claims["p_value"].notna()
-    assert claims.loc[defined, "p_value"].between(0, 1).all()
-    # an undefined test never passes; a t-test over one seed says it needs two
-    assert (claims.loc[~defined, "result"] != "pass").all()
-    t_tests = claims["test"].str.contains("t-test across 1 seeds")
-    assert t_tests.any() and (claims.loc[t_tests, "result"] == "needs >= 2 seeds").all()
-    assert len(summary["results"]["claims"]) == len(claims)
+    assert defined.sum() >= 10 and claims.loc[defined, "p_value"].between(0, 1).all()
+    assert claims["p_holm"].isna().all()  # untestable rows are not in a Holm family
+    assert claims.loc[claims["n"] == 1, "ci_low"].isna().all()  # no interval from one seed
+    assert len(summary["results"]["claims"]) == len(claims) + len(checks) + len(analogies)
     assert summary["probing"]["episodes_per_behaviour"] == 6  # the quick probing preset
 
 
@@ -221,10 +221,9 @@ def test_claims_table_tests_the_registry_of_the_sections_that_ran(tmp_path):
     table = {row["claim"]: row for row in out["claims"]}
     assert set(table) == set(keys)  # only the sections that ran
     assert table["most_mirror"]["result"] == "pass" and table["most_mirror"]["p_value"] == 2**-10
-    assert table["rf_canonical"]["kind"] == "consistency check"
+    assert table["rf_canonical"]["kind"] == "claim"
     text = (tmp_path / "r" / "claims.md").read_text()
-    # the headline counts the claims only, not the consistency check
-    assert "2 of 2 testable claims of the paper hold" in text
+    assert "3 of 3 testable claims of the paper hold" in text
     few = [r for r in rows if r["seed"] < 2]
     pipeline.claims_section(report, {"claim_values_probe_units": few}, np.random.default_rng(0))
     text = (tmp_path / "r" / "claims.md").read_text()

@@ -608,7 +608,10 @@ def test_probe_stimulation_section_gives_the_registry_values(trained, tmp_path):
     assert np.all(per_seed["sham (both steps, dose 0)"] == 0.0)
     assert {"step 1 (SOM loop)", "step 2 (direct path)", "both steps (tonic)"} <= set(per_seed)
     text = (tmp_path / f"{ps.NAME}.md").read_text()
-    assert "canonical sets evoke" in text and "tested in the claims table" in text
+    assert (
+        "canonical sets (the units of each motor field) evoke" in text
+        and "tested in the claims table" in text
+    )
     assert not re.search(r"\b(passe[sd]|fail(s|ed)?)\b", text)  # Holm comes later
     assert (tmp_path / "figures" / "probe_stimulation_dose_response.png").exists()
     assert (tmp_path / "tables" / "probe_stimulation_mirror_per_seed.csv").exists()
