@@ -25,12 +25,12 @@ from mirror_analysis.onestep import (
     units_per_word_situation,
     word_motor_effect,
 )
-from mirror_analysis.statistics import summarise
 
 from . import table1
 from .common import RESULT_INPUTS, Subject, cached_frames
 from .entry import entry_points
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "architectures"
 TITLE = "Architecture comparison (section 2.1, Fig. 2a)"
@@ -94,20 +94,31 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
     return cached_frames(entries, lambda: compute(subject))
 
 
+#: Range of a rate or share (bounded intervals).
+RATE = (0.0, 1.0)
+
+
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
     rec = frames["arch_recognition"]
-    rec_all = summarise(rec[rec["behaviour"] == "all"], "accuracy", ["model"])
-    t1 = summarise(frames["arch_table1"], "errors", ["model", "behaviour"])
+    rec_all = summarise_over_seeds(rec[rec["behaviour"] == "all"], "accuracy", ["model"], RATE)
+    t1 = summarise_over_seeds(
+        frames["arch_table1"],
+        "errors",
+        ["model", "behaviour"],
+        (0, int(frames["arch_table1"]["steps"].max())),
+    )
     t1_wide = t1.pivot(index="model", columns="behaviour", values="mean").reindex(MODELS)
     t1_wide = t1_wide[[c for c in ("go", "pick", "lift") if c in t1_wide.columns]].reset_index()
     words = pd.concat(
         [
-            summarise(frames["arch_words"], v, ["model"]).assign(measure=v)
-            for v in ("differs", "motor_distance")
+            summarise_over_seeds(frames["arch_words"], v, ["model"], bounds).assign(measure=v)
+            for v, bounds in (("differs", RATE), ("motor_distance", None))
         ],
         ignore_index=True,
     )
-    bias = summarise(frames["arch_bias"], "direction_consistency", ["model", "word"])
+    bias = summarise_over_seeds(
+        frames["arch_bias"], "direction_consistency", ["model", "word"], (-1.0, 1.0)
+    )
     units = frames["arch_units"].groupby("model").mean(numeric_only=True).reset_index()
     units = units.drop(columns=["seed"], errors="ignore")
     d = words[words["measure"] == "differs"].set_index("model")["mean"]

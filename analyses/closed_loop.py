@@ -15,11 +15,11 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis.encoding import WORDS
-from mirror_analysis.statistics import summarise
 
 from .common import Subject, cached_frame, cached_frames
 from .entry import entry_points
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "closed_loop"
 TITLE = "Performance in closed loop"
@@ -318,8 +318,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         .agg(success_rate=("success", "mean"), mean_steps=("steps", "mean"))
         .reset_index()
     )
-    rate = summarise(per_seed_rate, "success_rate", ["behaviour", "agent"])
-    steps = summarise(per_seed_rate, "mean_steps", ["behaviour", "agent"])
+    rate = summarise_over_seeds(per_seed_rate, "success_rate", ["behaviour", "agent"], (0.0, 1.0))
+    steps = summarise_over_seeds(per_seed_rate, "mean_steps", ["behaviour", "agent"])
     table = rate.merge(steps, on=["behaviour", "agent"], suffixes=("_success", "_steps"))
     wide = rate.pivot(index="behaviour", columns="agent", values="mean").reindex(list(WORDS))
     lines = [

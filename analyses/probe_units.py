@@ -284,6 +284,10 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
         "the field units), tested over seeds in the claims table."
     )
     strict = cong[(cong["by"] == "action") & (cong["category"] == "strictly")]
+    mod_cols = [c for c in C.CONDITION_TESTS if f"{c}_modulated" in field.columns]
+    flags = np.concatenate([field[f"{c}_modulated"].to_numpy(bool) for c in mod_cols])
+    signs = np.concatenate([field[f"{c}_change"].to_numpy(float) for c in mod_cols])
+    suppressed = float(np.mean(signs[flags] < 0)) if flags.any() else float("nan")
     text3 = (
         "Congruence is measured against a state-matched null (observation labels permuted "
         f"within {C.STATE_BINS} x {C.STATE_BINS} x {C.STATE_BINS} quantile bins of x, y, "
@@ -294,8 +298,10 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
             f"in the null (above it in {int((g['p_greater'] < 0.05).sum())} of {len(g)} seeds)"
             for states, g in strict.groupby("states", sort=False)
         )
-        + ". Modulation is facilitation only where the sheet's weights and inputs are "
-        "non-negative: suppression below f(0) = 1/65 is bounded by it."
+        + f". Of the units modulated in a condition, {suppressed:.0%} are suppressed there "
+        "(the best cell's median change below the reference; a rate cannot fall below f(0) = "
+        "1/65 against the null input, so suppression shows mainly in the observation "
+        "increment)."
     )
 
     body = "\n\n".join(

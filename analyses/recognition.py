@@ -17,11 +17,11 @@ from mirror_analysis.experiments import (
     recognition_steps,
 )
 from mirror_analysis.plots import plot_confusion
-from mirror_analysis.statistics import summarise
 
 from .common import Subject, cached_frame
 from .entry import entry_points
 from .report import Report
+from .table1 import summarise_over_seeds
 
 NAME = "recognition"
 TITLE = "Recognition"
@@ -71,7 +71,7 @@ def plot_accuracy_by_step(data: pd.DataFrame):
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
     steps = frames["recognition_steps"]
     accuracy = by_seed(steps, recognition_accuracy)
-    summary = summarise(accuracy, "accuracy", ["behaviour"])
+    summary = summarise_over_seeds(accuracy, "accuracy", ["behaviour"], (0.0, 1.0))
     conf = by_seed(steps, confusion)
     by_step = by_seed(steps, accuracy_by_step, max_step=30)
     early = by_step[by_step["step_in_behaviour"] < EARLY_STEPS]["accuracy"].mean()

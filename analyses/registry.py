@@ -37,7 +37,7 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
             "rf_localisation",
             "differences in HM activation during recognition and performance are localised "
             "at the RF site of the active motor unit (sec. 3)",
-            "log2 enrichment of |r(observation) - r2(execution)| inside the teacher's active "
+            "log2 enrichment of |r(observation) - r1(execution)| inside the teacher's active "
             "motor unit's receptive field over the field's share of HM units",
             "claim",
             "log2 enrichment",
@@ -172,7 +172,7 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
         ),
         Claim(
             "stim_involuntary",
-            "F5: stimulation of neurons leads to involuntary limb movements (sec. 2)",
+            "F5: stimulation of neurons leads to involuntary limb movements (sec. 4)",
             "rate at which current into a motor-field set evokes the set's own motor unit in "
             "the resting network (current at both steps; sets whose motor unit is already the "
             "resting action are not counted)",
@@ -187,7 +187,7 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
         Claim(
             "f6_switch_word",
             "F6 rather acts as a switch, facilitating or suppressing the effects of F5 unit "
-            "activations (sec. 2)",
+            "activations (sec. 4)",
             "rate of switching to the 'go' action when the 'go' SOM units are excited during "
             "'pick' trial states",
             "analogy",
@@ -208,7 +208,7 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
         ),
         Claim(
             "f6_no_fast_response",
-            "F6 is itself unable to evoke reliable and fast motor responses (sec. 2)",
+            "F6 is itself unable to evoke reliable and fast motor responses (sec. 4)",
             "fraction of SOM units that change the resting action when excited alone",
             "analogy",
             "fraction of SOM units evoking an action",

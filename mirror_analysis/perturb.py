@@ -165,12 +165,17 @@ class Perturbation:
         For a ``current`` ``x`` is the net input (the current is added to it); for every
         other mode, the site's output.
         """
-        out = np.array(x, copy=True)
         cols = self.units
+        if self.mode == "silence" and self.site != "SOM.distance":
+            # one multiply by a 0/1 mask: a new array without a copy and a scattered write
+            keep = np.ones(x.shape[1], dtype=x.dtype)
+            keep[cols] = 0
+            return np.asarray(x) * keep
+        out = np.array(x, copy=True)
         if self.mode == "clamp":
             out[:, cols] = self.value
         elif self.mode == "silence":
-            out[:, cols] = np.inf if self.site == "SOM.distance" else 0.0
+            out[:, cols] = np.inf
         elif self.mode == "scale":
             out[:, cols] *= self.value
         else:  # 'add' to the output, 'current' to the net input
