@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from mirror_analysis.claims import interval
+from mirror_analysis.claims import format_interval
 from mirror_analysis.encoding import ACTIONS, WORDS
 from mirror_analysis.experiments import (
     PAPER_TABLE1,
@@ -290,14 +290,8 @@ def action_shift(confusion: pd.DataFrame) -> str:
 
 
 def _excess(values: pd.DataFrame, word: str) -> str:
-    x = values.loc[values["claim"] == f"table1_most_failing_{word}", "value"].to_numpy(float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return "undefined"
-    mean, low, high = interval(x)
-    if not (np.isfinite(low) and np.isfinite(high)):
-        return f"{mean:+.0f}"
-    return f"{mean:+.0f} [{low:+.0f}, {high:+.0f}]"
+    x = values.loc[values["claim"] == f"table1_most_failing_{word}", "value"]
+    return format_interval(x, fmt="+.0f")
 
 
 def interpretation(

@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis import lesions as L
-from mirror_analysis.claims import interval
+from mirror_analysis.claims import format_interval
 from mirror_analysis.classify import motor_receptive_fields
 from mirror_analysis.encoding import ACTIONS
 from mirror_analysis.plots.lesions import (
@@ -252,13 +252,7 @@ def effect(
 ) -> str:
     """'mean [95 % interval]' over seeds (:func:`mirror_analysis.claims.interval`; NaN
     seeds left out), '' with no value."""
-    x = _finite(values)
-    if x.size == 0:
-        return ""
-    mean, low, high = interval(x, bounds)
-    if not (np.isfinite(low) and np.isfinite(high)):
-        return f"{mean:.{digits}f}"
-    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+    return format_interval(values, bounds, f".{digits}f", empty="")
 
 
 def claim_values(

@@ -22,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.claims import interval
+from mirror_analysis.claims import format_interval
 from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot_rdms
 from mirror_analysis.population import (
     condition_rdms,
@@ -192,14 +192,7 @@ def rsa_summary(rsa: pd.DataFrame) -> pd.DataFrame:
 
 
 def _effect(values: pd.Series, bounds: tuple[float, float] | None = None) -> str:
-    x = values.to_numpy(np.float64)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return "undefined"
-    mean, low, high = interval(x, bounds)
-    if not (np.isfinite(low) and np.isfinite(high)):
-        return f"{mean:.2f}"
-    return f"{mean:.2f} [{low:.2f}, {high:.2f}]"
+    return format_interval(values, bounds)
 
 
 def _accuracy(dec: pd.DataFrame, target: str, train: str, test: str, area: str = "HM") -> float:

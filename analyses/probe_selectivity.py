@@ -26,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.claims import interval
+from mirror_analysis.claims import format_interval
 from mirror_analysis.plots.maps import plot_eta_map, plot_preference_map
 from mirror_analysis.selectivity import (
     action_topography,
@@ -206,14 +206,7 @@ def claim_values(purity: pd.DataFrame, topography: pd.DataFrame) -> pd.DataFrame
 
 
 def _effect(values: pd.DataFrame, key: str) -> str:
-    x = values.loc[values["claim"] == key, "value"].to_numpy(np.float64)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return "undefined"
-    mean, low, high = interval(x)
-    if not (np.isfinite(low) and np.isfinite(high)):
-        return f"{mean:+.2f}"
-    return f"{mean:+.2f} [{low:+.2f}, {high:+.2f}]"
+    return format_interval(values.loc[values["claim"] == key, "value"], fmt="+.2f")
 
 
 def _fraction(summary: pd.DataFrame, area: str, condition: str, label: str, col: str) -> float:

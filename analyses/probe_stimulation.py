@@ -25,6 +25,7 @@ from mirror_analysis.claims import interval
 from mirror_analysis.encoding import encode_vision
 from mirror_analysis.plots.stimulation import plot_direct_vs_loop, plot_dose_response
 from mirror_analysis.stimulation import (
+    MEASURES,
     SITE_LABELS,
     Context,
     action_criterion,
@@ -176,20 +177,12 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
 
 
 # -- the section -----------------------------------------------------------------------------
-MEANS = (
-    "motor_change",
-    "action_change",
-    "target_rate",
-    "winner_change",
-    "action_taken",
-    "direct_motor_change",
-)
 
 
 def per_seed_means(curves: pd.DataFrame) -> pd.DataFrame:
     """Means over the sets of a kind (motor fields, random repeats): one row per seed."""
     keys = ["seed", "kind", "mode", "site", "context", "dose"]
-    return curves.groupby(keys, sort=True, observed=True)[list(MEANS)].mean().reset_index()
+    return curves.groupby(keys, sort=True, observed=True)[list(MEASURES)].mean().reset_index()
 
 
 def _at(

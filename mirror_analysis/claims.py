@@ -29,6 +29,7 @@ import pandas as pd
 from scipy import stats
 
 from ._validation import check_choice, check_rng, check_table
+from .statistics import _values
 
 #: What a row of the registry is (DESIGN.md section 8).
 KINDS = ("claim", "consistency check", "analogy")
@@ -150,15 +151,6 @@ def check_registry(registry: Iterable[Claim]) -> tuple[Claim, ...]:
 
 
 # -- tests ----------------------------------------------------------------------------------------
-def _finite(values: Sequence[float] | np.ndarray, name: str) -> np.ndarray:
-    x = np.asarray(values, dtype=np.float64).ravel()
-    if x.size == 0:
-        raise ValueError(f"{name} is empty: need at least one value")
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"{name} contains a non-finite value: {x[~np.isfinite(x)][0]!r}")
-    return x
-
-
 def sign_flip_test(
     values: Sequence[float] | np.ndarray,
     alternative: str = "greater",
@@ -176,7 +168,7 @@ def sign_flip_test(
     that are all 0 give ``p = 1`` (the one convention for zero spread at the null).
     """
     check_choice(alternative, "alternative", ("greater", "less", "two-sided"))
-    x = _finite(values, "values")
+    x = _values(values)
     n = x.size
     if n <= EXACT_MAX_SEEDS:
         signs = np.array(list(itertools.product((1.0, -1.0), repeat=n)))
@@ -215,7 +207,7 @@ def equivalence_test(
     """
     if not (np.isfinite(margin) and margin > 0):
         raise ValueError(f"margin must be a finite number > 0, got {margin!r}")
-    x = _finite(values, "values") - float(centre)
+    x = _values(values) - float(centre)
     lower = sign_flip_test(x + margin, "greater", rng=rng)
     upper = sign_flip_test(x - margin, "less", rng=rng)
     return max(lower, upper)
@@ -273,7 +265,7 @@ def interval(
     """
     if not 0 < confidence < 1:
         raise ValueError(f"confidence must lie in (0, 1), got {confidence!r}")
-    x = _finite(values, "values")
+    x = _values(values)
     mean = float(x.mean())
     if x.size < 2:
         return mean, float("nan"), float("nan")
@@ -293,6 +285,24 @@ def interval(
     half = t * s / (m * (1 - m))
     low, high = (lo + width / (1 + np.exp(-(z + d))) for d in (-half, half))
     return mean, float(low), float(high)
+
+
+def format_interval(
+    values: Sequence[float] | np.ndarray | pd.Series,
+    bounds: tuple[float, float] | None = None,
+    fmt: str = ".2f",
+    empty: str = "undefined",
+) -> str:
+    """``'mean [low, high]'`` of :func:`interval` over the finite values (NaN seeds left
+    out); only the mean with one value, ``empty`` with none."""
+    x = np.asarray(values, dtype=np.float64).ravel()
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return empty
+    mean, low, high = interval(x, bounds)
+    if not (np.isfinite(low) and np.isfinite(high)):
+        return f"{mean:{fmt}}"
+    return f"{mean:{fmt}} [{low:{fmt}}, {high:{fmt}}]"
 
 
 # -- evaluation ----------------------------------------------------------------------------------
