@@ -58,6 +58,7 @@ PROBING = (
     "probe_switch",
     "probe_lesions",
     "probe_errors",
+    "probe_views",
 )
 CLAIMS = "claims"
 #: Family-wise level of each kind of the claims registry (Holm).

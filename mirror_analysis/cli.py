@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "probe": ("analyses.probe", "probe the trained networks like recorded cortices"),
     "train": ("analyses.train", "train one network on a demonstration table (or a toy stream)"),
     "demonstrate": ("analyses.demonstrate", "record teacher demonstrations in the PyBullet arena"),
+    "export": ("analyses.export", "export the recordings as NWB files (needs the [nwb] extra)"),
     "cache": ("analyses.cache", "inspect, prune or clear the cache"),
 }
 

@@ -24,19 +24,21 @@ class ModelFileError(ValueError):
     """A file that is not a readable model of this package (foreign, corrupted, too new)."""
 
 
-def atomic_write_bytes(path: str | os.PathLike[str], write: Any) -> Path:
-    """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place."""
+def atomic_write_path(path: str | os.PathLike[str], write: Any) -> Path:
+    """Call ``write(temporary_path)`` on a path beside ``path``, then rename it into place.
+
+    For writers that open the file themselves (HDF5, NWB); ``path`` is untouched until the
+    writer has finished, and the temporary file is removed if it fails.
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     # ``.<name>.<pid>.<random>.tmp``: the pid tells an orphan (dead writer) from a live write.
     fd, tmp = tempfile.mkstemp(
         dir=target.parent, prefix=f".{target.name}.{os.getpid()}.", suffix=".tmp"
     )
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
+        write(Path(tmp))
         try:  # mkstemp makes 0600: give the mode the umask asks for (read it, Linux, or swap it)
             umask = int(Path("/proc/self/status").read_text().split("Umask:")[1].split()[0], 8)
         except (OSError, IndexError, ValueError):
@@ -48,6 +50,18 @@ def atomic_write_bytes(path: str | os.PathLike[str], write: Any) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return target
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], write: Any) -> Path:
+    """Call ``write(fileobj)`` on a temporary file beside ``path``, then rename it into place."""
+
+    def write_file(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    return atomic_write_path(path, write_file)
 
 
 def write_model_file(

@@ -21,8 +21,12 @@ Conditions (DESIGN.md section 8):
 
 from __future__ import annotations
 
+import json
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -31,6 +35,7 @@ from ._validation import check_table
 from .encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
 from .layout import N_PHONEME_FEATURES, N_PHONEME_ROWS
 from .network import MirrorNetwork
+from .perturb import Perturbation, Perturbed
 
 CONDITIONS = ("observation", "execution", "vision_only", "motor_only", "language_only", "null")
 
@@ -81,6 +86,9 @@ FRAME_COLUMNS = (
     "value",
 )
 
+
+#: The Parquet schema-metadata key of :meth:`Recording.to_parquet`.
+PARQUET_KEY = b"mirror_analysis.recording"
 
 _CATEGORICAL = (
     "area",
@@ -142,11 +150,12 @@ def condition_inputs(
 
 
 def _signals(
-    net: MirrorNetwork, trials: pd.DataFrame, condition: str
+    net: MirrorNetwork | Perturbed, trials: pd.DataFrame, condition: str
 ) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
     """The recordable signals of ``condition`` and the actions the network produced (None
     in a recognition pass, which produces none)."""
-    vision, motor, language = condition_inputs(net, trials, condition)
+    base = net.net if isinstance(net, Perturbed) else net
+    vision, motor, language = condition_inputs(base, trials, condition)
     produced = None
     if condition in RECOGNITION_CONDITIONS:
         rec = net.recognise(vision, motor)
@@ -164,14 +173,25 @@ def _signals(
 @dataclass
 class Recording:
     """What :func:`record` measured: arrays ``(condition, probe) -> (n_steps, n_units)``,
-    and per performance condition the action the network produced at each step
-    (``produced``)."""
+    per performance condition the action the network produced at each step (``produced``),
+    and the perturbations the recorded network was under (empty for the intact network).
+
+    The field's formats: :meth:`to_frame` (long-form pandas), :meth:`to_parquet` /
+    :meth:`from_parquet`, :meth:`to_xarray`, :meth:`to_nwb` / :meth:`from_nwb` (the last
+    two need the ``[nwb]`` extra; :mod:`mirror_analysis.export`, :mod:`mirror_analysis.nwb`).
+    """
 
     seed: int
     trials: pd.DataFrame
     arrays: dict[tuple[str, str], np.ndarray] = field(default_factory=dict)
     shapes: dict[str, tuple[int, int]] = field(default_factory=dict)
     produced: dict[str, np.ndarray] = field(default_factory=dict)
+    perturbations: tuple[Perturbation, ...] = ()
+
+    @property
+    def conditions(self) -> list[str]:
+        """The recorded conditions, in the order they were recorded."""
+        return list(dict.fromkeys(c for c, _ in self.arrays))
 
     def to_frame(self, keys: Iterable[tuple[str, str]] | None = None) -> pd.DataFrame:
         """The long-form table of the chosen (condition, probe) arrays (default: all).
@@ -228,28 +248,71 @@ class Recording:
                 frame[col] = frame[col].astype("category")
         return frame
 
-    def to_parquet(self, path: str) -> None:
-        """Stream the long-form table to Parquet, one (condition, probe) block at a time."""
+    def to_parquet(self, path: str | os.PathLike[str]) -> None:
+        """Stream the long-form table to Parquet, one (condition, probe) block at a time.
+
+        The file's schema metadata carries what the table cannot (the trial table, the sheet
+        shapes, the perturbations), so :meth:`from_parquet` gives the recording back exactly.
+        """
         import pyarrow as pa
         import pyarrow.parquet as pq
 
+        from .export import recording_metadata
         from .modelfile import atomic_write_bytes
 
+        meta = {PARQUET_KEY: json.dumps(recording_metadata(self)).encode()}
+
         def write(fh) -> None:
-            writer = None
+            writer, schema = None, None
             for key in self.arrays:
                 block = self._long(*key, categorical=False)
                 table = pa.Table.from_pandas(block, preserve_index=False)
-                writer = writer or pq.ParquetWriter(fh, table.schema)
-                writer.write_table(table)
+                if schema is None:  # a column missing in the first block (None) is text
+                    fields = [
+                        pa.field(f.name, pa.large_string()) if pa.types.is_null(f.type) else f
+                        for f in table.schema
+                    ]
+                    schema = pa.schema(fields, metadata={**table.schema.metadata, **meta})
+                    writer = pq.ParquetWriter(fh, schema)
+                writer.write_table(table.cast(schema))
             if writer is not None:
                 writer.close()
 
         atomic_write_bytes(path, write)
 
+    @classmethod
+    def from_parquet(cls, path: str | os.PathLike[str]) -> Recording:
+        """The recording :meth:`to_parquet` wrote, exactly (refuses other Parquet files)."""
+        from .export import read_parquet
+
+        return read_parquet(path)
+
+    def to_xarray(self, units: pd.DataFrame | None = None) -> Any:
+        """A labelled ``xarray.Dataset`` (see :func:`mirror_analysis.export.to_xarray`)."""
+        from .export import to_xarray
+
+        return to_xarray(self, units=units)
+
+    def to_nwb(self, path: str | os.PathLike[str], **options: Any) -> Path:
+        """One NWB 2 file of this recording (see :func:`mirror_analysis.nwb.write_nwb`)."""
+        from .nwb import write_nwb
+
+        return write_nwb([self], path, **options)
+
+    @classmethod
+    def from_nwb(cls, path: str | os.PathLike[str], block: int = 0) -> Recording:
+        """Recording ``block`` of an NWB file written by :meth:`to_nwb` (or
+        :func:`mirror_analysis.nwb.write_nwb`), exactly as it was written."""
+        from .nwb import read_nwb
+
+        blocks = read_nwb(path)
+        if not 0 <= block < len(blocks):
+            raise ValueError(f"block {block!r} is not in {path}: it holds {len(blocks)} block(s)")
+        return blocks[block]
+
 
 def record(
-    net: MirrorNetwork,
+    net: MirrorNetwork | Perturbed,
     trials: pd.DataFrame,
     conditions: Sequence[str] = CONDITIONS,
     probes: Sequence[Probe] | None = None,
@@ -260,7 +323,8 @@ def record(
 
     ``trials`` has one row per step: ``episode, step, behaviour, vision_x, vision_y,
     vision_phi, action`` (the demonstration schema; its ``x, y, phi``, when present, enter
-    the long-form table); ``seed`` labels the subject.
+    the long-form table); ``seed`` labels the subject. A :class:`~mirror_analysis.perturb.
+    Perturbed` network is recorded under its perturbations, which the recording keeps.
     """
     check_table(trials, TRIAL_COLUMNS, "trials")
     for col, choices in (("behaviour", WORDS), ("action", ACTIONS)):
@@ -273,7 +337,9 @@ def record(
     for c in conditions:
         if c not in CONDITIONS:
             raise ValueError(f"unknown condition {c!r}; expected one of {CONDITIONS}")
-    hm, som = net.hm.grid_shape, net.som.grid_shape
+    perturbations = tuple(net.perturbations) if isinstance(net, Perturbed) else ()
+    base = net.net if isinstance(net, Perturbed) else net
+    hm, som = base.hm.grid_shape, base.som.grid_shape
     shapes = {
         "HM.r": hm,
         "HM.r1": hm,
@@ -282,11 +348,16 @@ def record(
         "SOM.winner": (1, 1),
         "language.top_down": (N_PHONEME_ROWS, N_PHONEME_FEATURES),
         "motor.output": (1, 4),
-        "input.vision": (1, net.layout.n_vision),
-        "input.motor": (1, net.layout.n_motor),
+        "input.vision": (1, base.layout.n_vision),
+        "input.motor": (1, base.layout.n_motor),
         "input.language": (N_PHONEME_ROWS, N_PHONEME_FEATURES),
     }
-    out = Recording(seed=seed, trials=trials.reset_index(drop=True), shapes=shapes)
+    out = Recording(
+        seed=seed,
+        trials=trials.reset_index(drop=True),
+        shapes=shapes,
+        perturbations=perturbations,
+    )
     for condition in conditions:
         wanted = [Probe(a, s) for a, s in PROBEABLE[condition]] if probes is None else probes
         for p in wanted:

@@ -14,6 +14,8 @@ from conftest import tiny_reproduce_config
 from analyses import common, pipeline, table1
 from analyses.common import CacheVersionError, ReproduceConfig, reproduce_config
 from analyses.engines import run_seeds
+from mirror_analysis.classify import CLASSES
+from mirror_analysis.probes import CONDITIONS
 
 
 def tiny_config(seeds: int = 1) -> ReproduceConfig:
@@ -77,6 +79,37 @@ def test_quick_preset_end_to_end_writes_the_whole_report(tmp_path, _isolated_cac
     assert claims.loc[claims["n"] == 1, "ci_low"].isna().all()  # no interval from one seed
     assert len(summary["results"]["claims"]) == len(claims) + len(checks) + len(analogies)
     assert summary["probing"]["episodes_per_behaviour"] == 6  # the quick probing preset
+
+
+def test_export_command_writes_one_nwb_file_per_seed(tmp_path, _isolated_cache, capsys):
+    """``mirror-analysis export`` on the quick preset's cache (filled by the test above)."""
+    from analyses.export import file_name
+    from mirror_analysis.cli import main
+    from mirror_analysis.nwb import read_nwb, read_units
+
+    folder = tmp_path / "nwb"
+    argv = [
+        "export",
+        "--nwb",
+        str(folder),
+        "--preset",
+        "quick",
+        "--cache-dir",
+        str(_isolated_cache),
+    ]
+    assert main([*argv, "--quiet"]) == 0
+    path = folder / file_name(0, "quick")
+    blocks = read_nwb(path)
+    assert blocks[0].conditions == list(CONDITIONS) and blocks[0].seed == 0
+    assert [len(b.perturbations) for b in blocks[1:]] == [3, 3][: len(blocks) - 1]
+    assert set(read_units(path)["cls"]) <= set(CLASSES)
+    before = path.stat().st_mtime_ns
+    capsys.readouterr()
+    assert main([*argv, "--quiet"]) == 2  # refused before any work, file untouched
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "exists; pass overwrite=True (--overwrite)" in err
+    assert path.stat().st_mtime_ns == before
+    assert main([*argv, "--quiet", "--overwrite"]) == 0
 
 
 def check_report(out: Path, summary: dict) -> None:

@@ -1,5 +1,6 @@
 """Figures: the paper's (Fig. 3-6, Table 1) in :mod:`.paper`; the probing toolkit's
-in :mod:`.units`, :mod:`.maps`, :mod:`.population`, :mod:`.stimulation` and :mod:`.lesions`.
+in :mod:`.units`, :mod:`.maps`, :mod:`.population`, :mod:`.stimulation`, :mod:`.lesions`
+and :mod:`.views`.
 
 Every function returns a :class:`matplotlib.figure.Figure` and never shows it; the caller
 chooses the backend (scripts and tests use Agg). :func:`save_figure` writes a PNG
@@ -44,6 +45,13 @@ from .units import (
     plot_congruence,
     plot_overlap,
 )
+from .views import (
+    plot_observation_execution,
+    plot_raster,
+    plot_time_courses,
+    plot_trajectories,
+    plot_tuning_curves,
+)
 
 __all__ = [
     "ACTION_COLOURS",
@@ -67,14 +75,19 @@ __all__ = [
     "plot_eta_map",
     "plot_input_codes",
     "plot_motor_fields",
+    "plot_observation_execution",
     "plot_overlap",
     "plot_preference_map",
+    "plot_raster",
     "plot_rdms",
     "plot_recognition_errors",
     "plot_som_fields",
     "plot_survey_maps",
     "plot_switch_curves",
     "plot_table1",
+    "plot_time_courses",
+    "plot_trajectories",
+    "plot_tuning_curves",
     "recognition_heatmap",
     "save_figure",
     "sheet",
