@@ -48,19 +48,21 @@ def by_seed(steps: pd.DataFrame, fn, **kwargs) -> pd.DataFrame:
 
 
 def plot_accuracy_by_step(data: pd.DataFrame):
+    """Mean accuracy per step within a behaviour with the report's 95 % interval over seeds
+    (:func:`analyses.table1.summarise_over_seeds`, logit scale of [0, 1])."""
     import matplotlib.pyplot as plt
     import seaborn as sns
 
+    summary = summarise_over_seeds(data, "accuracy", ["behaviour", "step_in_behaviour"], (0.0, 1.0))
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    sns.lineplot(
-        data=data,
-        x="step_in_behaviour",
-        y="accuracy",
-        hue="behaviour",
-        ax=ax,
-        errorbar=("ci", 95),
-        marker="o",
-    )
+    palette = dict(zip(sorted(summary["behaviour"].unique()), sns.color_palette(), strict=False))
+    for behaviour, part in summary.groupby("behaviour", sort=True):
+        colour = palette[behaviour]
+        ax.plot(part["step_in_behaviour"], part["mean"], marker="o", color=colour, label=behaviour)
+        ax.fill_between(
+            part["step_in_behaviour"], part["ci_low"], part["ci_high"], color=colour, alpha=0.2
+        )
+    ax.legend(title="behaviour", fontsize=8)
     ax.set_xlabel("step within the behaviour")
     ax.set_ylabel("recognition accuracy")
     ax.set_ylim(0, 1.02)
@@ -108,7 +110,8 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "recognition_by_step",
                 plot_accuracy_by_step(by_step),
-                "Recognition accuracy by step within a behaviour (95 % interval)",
+                "Recognition accuracy by step within a behaviour (mean over seeds, 95 % interval "
+                "over seeds)",
             ),
             interpretation,
         ]

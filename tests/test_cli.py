@@ -52,3 +52,11 @@ def test_no_mirror_analysis_module_imports_pybullet():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True", "True", "False"]  # every module, no pybullet
+
+
+def test_export_without_the_nwb_extra_says_which_extra_in_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "pynwb", None)  # as if the [nwb] extra were not installed
+    assert cli.main(["export", "--nwb", str(tmp_path / "nwb"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'mirror-analysis[nwb]'" in err
+    assert not (tmp_path / "nwb").exists()  # refused before any work
