@@ -104,7 +104,7 @@ def recording_metadata(recording: Recording) -> dict[str, Any]:
     return {
         "format": FORMAT,
         "schema_version": SCHEMA_VERSION,
-        "package_version": _package_version(),
+        "package_version": package_version(),
         "seed": int(recording.seed),
         "keys": [list(k) for k in recording.arrays],
         "widths": [int(a.shape[1]) for a in recording.arrays.values()],
@@ -165,7 +165,8 @@ def check_target(path: str | os.PathLike[str], overwrite: bool) -> Path:
     return target
 
 
-def _package_version() -> str:
+def package_version() -> str:
+    """The version of mirror-analysis that writes a file."""
     from . import __version__
 
     return __version__
@@ -203,7 +204,7 @@ def read_parquet(path: str | os.PathLike[str]) -> Recording:
         if meta["trials"]["columns"]
         else 0
     )
-    table = pf.read(columns=["condition", "value", "produced_action"])
+    table = pf.read(columns=["value", "produced_action"])
     values = table.column("value").to_numpy()
     produced_col = table.column("produced_action")
     arrays, produced, start = [], {}, 0
@@ -211,8 +212,9 @@ def read_parquet(path: str | os.PathLike[str]) -> Recording:
         stop = start + n_steps * width
         arrays.append(values[start:stop].reshape(n_steps, width))
         if condition in meta["produced"] and condition not in produced:
+            first_unit = np.arange(start, stop, width)  # rows are step-major: unit 0 of each step
             produced[condition] = np.asarray(
-                produced_col.slice(start, stop - start).to_pylist()[::width], dtype=object
+                produced_col.take(first_unit).to_pylist(), dtype=object
             )
         start = stop
     if start != len(values):

@@ -53,6 +53,7 @@ from .export import (
     check_metadata,
     check_target,
     check_units,
+    package_version,
     recording_from_metadata,
     recording_metadata,
     require,
@@ -151,8 +152,7 @@ def _layout(blocks: list[Recording]) -> pd.DataFrame:
                     values if values.dtype.kind in "biuf" else values.astype(str).astype(object)
                 )
             parts.append(pd.DataFrame(part))
-    table = pd.concat(parts, ignore_index=True)
-    return table
+    return pd.concat(parts, ignore_index=True)
 
 
 _COLUMN_DESCRIPTIONS = {
@@ -303,7 +303,7 @@ def write_nwb(
         ),
         institution="mirror-analysis (simulation)",
         keywords=["mirror neurons", "F5", "F6", "Helmholtz machine", "self-organising map"],
-        source_script=f"mirror-analysis {notes_version()} (mirror_analysis.nwb.write_nwb)",
+        source_script=f"mirror-analysis {package_version()} (mirror_analysis.nwb.write_nwb)",
         source_script_file_name="mirror_analysis/nwb.py",
         notes=json.dumps(notes),
         subject=pynwb.file.Subject(
@@ -457,12 +457,6 @@ def write_nwb(
                 io.write(nwb)
 
     return atomic_write_path(target, write)
-
-
-def notes_version() -> str:
-    from . import __version__
-
-    return __version__
 
 
 def _column(values: pd.Series) -> np.ndarray:
