@@ -34,6 +34,7 @@ from mirror_analysis.progress import progress_bar
 from .cli_checks import folder_argument, run_interruptible, usage_error
 from .common import REPRODUCE_PRESETS, Subject, check_cache, reproduce_config, teacher_for
 from .probing import class_units, recording, trials, unit_classes
+from .report import check_writable
 
 PROG = "mirror-analysis export"
 #: Current (net-input units) of the export's stimulation block: the middle of the probing
@@ -122,7 +123,8 @@ def _run(args: Any) -> int:
         targets = [args.nwb / file_name(s, config.preset) for s in range(config.seeds)]
         for target in targets:  # refuse before any work
             check_target(target, args.overwrite)
-    except (MissingExtraError, FileExistsError, ValueError) as exc:
+        check_writable(args.nwb, "the NWB files")
+    except (MissingExtraError, FileExistsError, PermissionError, ValueError) as exc:
         return usage_error(PROG, exc)
     from sim_bullet import resolve_cache_dir
 
@@ -130,7 +132,7 @@ def _run(args: Any) -> int:
     teacher_for(config.mode, cache)
     t0 = time.perf_counter()
     written = []
-    with progress_bar(config.seeds, "export", not args.quiet) as bar:
+    with progress_bar(config.seeds, "export", not args.quiet, unit="seed") as bar:
         for seed in range(config.seeds):
             subject = Subject(config, seed, cache, progress=not args.quiet)
             written.append(

@@ -9,14 +9,15 @@ import numpy as np
 from tqdm.auto import tqdm
 
 
-def progress_bar(total: int, desc: str, enabled: bool = True) -> tqdm:
-    """A tqdm bar on stderr counting ``total`` items; a no-op bar when not ``enabled``."""
+def progress_bar(total: int, desc: str, enabled: bool = True, unit: str = "sample") -> tqdm:
+    """A tqdm bar on stderr counting ``total`` items (``unit``s: samples are counted in
+    thousands, ``k``); a no-op bar when not ``enabled``."""
     return tqdm(
         total=total,
         desc=desc,
         disable=not enabled,
-        unit="sample",
-        unit_scale=True,
+        unit=unit,
+        unit_scale=unit == "sample",
         file=sys.stderr,
         leave=False,
         dynamic_ncols=True,

@@ -60,3 +60,11 @@ def test_export_without_the_nwb_extra_says_which_extra_in_one_line(tmp_path, mon
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "pip install 'mirror-analysis[nwb]'" in err
     assert not (tmp_path / "nwb").exists()  # refused before any work
+
+
+def test_export_to_an_unwritable_folder_is_refused_before_any_work(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert cli.main(["export", "--nwb", str(blocker / "nwb"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot write the NWB files to" in err
