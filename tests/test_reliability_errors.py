@@ -253,6 +253,8 @@ ENTRIES = (
     "analyses.probe_stimulation",
     "analyses.probe_switch",
     "analyses.probe_units",
+    "analyses.probe_views",
+    "analyses.export",
     "sim_bullet.report",
     "sim_bullet.calibration",
 )
