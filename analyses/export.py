@@ -25,7 +25,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mirror_analysis.classify import CLASSES
 from mirror_analysis.export import MissingExtraError, check_target, require
 from mirror_analysis.perturb import Perturbation, Perturbed, lesion
 from mirror_analysis.probes import Recording, record
@@ -42,9 +41,9 @@ PROG = "mirror-analysis export"
 STIMULATION_CURRENT = 1.0
 #: Conditions of the perturbed blocks: action observation and execution.
 PERTURBED_CONDITIONS = ("observation", "execution")
-#: The class whose units the perturbed blocks stimulate and lesion.
+#: The class whose units the perturbed blocks stimulate and lesion
+#: (one of :data:`mirror_analysis.classify.CLASSES`).
 PERTURBED_CLASS = "mirror"
-assert PERTURBED_CLASS in CLASSES
 
 
 def file_name(seed: int, preset: str) -> str:

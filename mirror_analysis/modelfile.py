@@ -39,6 +39,8 @@ def atomic_write_path(path: str | os.PathLike[str], write: Any) -> Path:
     os.close(fd)
     try:
         write(Path(tmp))
+        with open(tmp, "rb") as fh:  # on disk before the rename makes it the target
+            os.fsync(fh.fileno())
         try:  # mkstemp makes 0600: give the mode the umask asks for (read it, Linux, or swap it)
             umask = int(Path("/proc/self/status").read_text().split("Umask:")[1].split()[0], 8)
         except (OSError, IndexError, ValueError):
@@ -58,8 +60,6 @@ def atomic_write_bytes(path: str | os.PathLike[str], write: Any) -> Path:
     def write_file(tmp: Path) -> None:
         with open(tmp, "wb") as fh:
             write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
 
     return atomic_write_path(path, write_file)
 
