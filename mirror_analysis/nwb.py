@@ -71,8 +71,6 @@ SPIKE_RESOLUTION = 0.001
 METRES_PER_UNIT = 0.03
 #: NCBI taxonomy "synthetic construct": the subject is a simulated network, not an animal.
 SPECIES = "http://purl.obolibrary.org/obo/NCBITaxon_32630"
-#: The HM signal each condition ends with (the spike readout's rate).
-_SPIKE_SIGNAL = {True: "HM.r", False: "HM.r2"}
 
 _AREA = {
     "HM": "F5 analogue: the Helmholtz machine's hidden area (HM area)",
@@ -487,7 +485,8 @@ def _add_spikes(nwb, blocks, trials, times, step_seconds, rng, max_rate_hz, unit
     rows_all, rates_all = [], []
     for b, rec in enumerate(blocks):
         for c in rec.conditions:
-            probe = _SPIKE_SIGNAL[c in RECOGNITION_CONDITIONS]
+            # the HM signal the pass ends with: recognition r, performance step 2
+            probe = "HM.r" if c in RECOGNITION_CONDITIONS else "HM.r2"
             if (c, probe) not in rec.arrays:
                 continue
             sel = np.flatnonzero(
