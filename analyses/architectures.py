@@ -87,6 +87,11 @@ def derived(subject: Subject) -> int:
     return int(subject.rng("architectures").integers(2**31))
 
 
+#: The model kinds this experiment uses (``analyses.common.MODEL_KINDS``; trained before it
+#: runs).
+TRAINED_MODELS = ("hierarchy", "onestep-som", "onestep-hm")
+
+
 def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
     inputs = (*RESULT_INPUTS, "onestep-som", "onestep-hm")
     keys = ("arch_recognition", "arch_table1", "arch_words", "arch_bias", "arch_units")

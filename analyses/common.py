@@ -314,6 +314,11 @@ MODEL_KINDS: dict[str, Any] = {
     "onestep-hm": OneStepHM,
     "hierarchy-literal-som": MirrorNetwork,
 }
+#: The models each model kind is trained from (the literal-schedule SOM sits on the
+#: hierarchy's trained HM area); the others are trained from the demonstrations alone.
+MODEL_AFTER: dict[str, tuple[str, ...]] = {"hierarchy-literal-som": ("hierarchy",)}
+#: The :class:`Subject` attribute of each model kind whose name is not the kind's.
+MODEL_ATTRIBUTES: dict[str, str] = {"hierarchy": "network"}
 #: The SOM schedule read literally from the paper ("sigma = 12 ... a fast linear reduction
 #: to 0.1 ... finer training with sigma from 1 to 0.01"): 12 -> 0.1 over the first 10 % of
 #: the steps, a jump back to 1, then 1 -> 0.01. The model kind ``hierarchy-literal-som`` is
@@ -419,6 +424,12 @@ class Subject:
         """The hierarchy's HM area under a SOM area trained with :data:`LITERAL_SIGMA_KNOTS`."""
         return self._train("hierarchy-literal-som")
 
+    def model(self, kind: str) -> Any:
+        """The model of ``kind`` (one of :data:`MODEL_KINDS`), loaded or trained once."""
+        if kind not in MODEL_KINDS:
+            raise ValueError(f"unknown model kind {kind!r}; expected one of {tuple(MODEL_KINDS)}")
+        return getattr(self, MODEL_ATTRIBUTES.get(kind, kind.replace("-", "_")))
+
     @property
     def teacher(self) -> Any:
         """The teacher exactly as configured for this subject's demonstrations."""
@@ -438,8 +449,7 @@ class Subject:
                     raise RuntimeError(f"the {name} of seed {self.seed} carry no content key")
                 self.keys[name] = table.attrs["sha256"]
             elif name in MODEL_KINDS:
-                attribute = {"hierarchy": "network"}.get(name, name.replace("-", "_"))
-                getattr(self, attribute)  # loads or trains it, which records its key
+                self.model(name)  # loads or trains it, which records its key
             elif name == "teacher":
                 self.keys[name] = teacher_key(self.config.mode, self.cache_dir)
             else:

@@ -14,6 +14,8 @@ import logging
 import time
 from pathlib import Path
 
+from sim_bullet.workers import usable_cpus
+
 from .cli_checks import check_output_file, run_interruptible, usage_error
 
 PROG = "mirror-analysis demonstrate"
@@ -27,7 +29,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("--steps", type=int, default=500_000, help="control steps (rows)")
     ap.add_argument("--seed", type=int, default=0, help="root seed")
-    ap.add_argument("--workers", type=int, default=1, help="worker processes")
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=usable_cpus(),
+        help=f"worker processes (default: every usable CPU, {usable_cpus()} here)",
+    )
     ap.add_argument("--mode", choices=("jump", "continue"), default="jump", help="continuity mode")
     ap.add_argument("--backend", choices=("bullet", "twin"), default="bullet")
     ap.add_argument("--out", default="demonstrations.parquet", help="output file")

@@ -1,4 +1,5 @@
-"""The engines that run the seeds of an experiment: in process, joblib processes, or Dask.
+"""The engines that run the seeds of an experiment (in process, joblib processes, or Dask),
+and the threads that run the independent trainings of one seed (:class:`Concurrent`).
 
 Each seed's work is deterministic, so the engine never changes a result. Whatever ends the
 parent (Ctrl-C, SIGTERM, SIGKILL), its joblib workers end with it
@@ -10,14 +11,17 @@ before any work when :func:`connect_scheduler` is called first.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable, Iterable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
 from mirror_analysis._signals import sigterm_as_interrupt
+from mirror_analysis.progress import stop_on
 from sim_bullet.workers import cap_workers, watch_parent
 
-__all__ = ["WatchedJob", "connect_scheduler", "run_seeds", "sigterm_as_interrupt"]
+__all__ = ["Concurrent", "WatchedJob", "connect_scheduler", "run_seeds", "sigterm_as_interrupt"]
 
 T = TypeVar("T")
 
@@ -140,3 +144,90 @@ def run_seeds(
         watched = WatchedJob(job, os.getpid())
         return Parallel(n_jobs=n_jobs, backend="loky")(delayed(watched)(s) for s in seeds)
     return [job(s) for s in seeds]
+
+
+class Concurrent:
+    """Named tasks run on ``threads`` threads, each once the tasks it comes ``after`` are done.
+
+    The trainings of one seed are independent computations whose compiled loops release
+    the GIL, so threads run them side by side in one process (sharing its memory, with no
+    process to start); each one's arithmetic is the same as in a serial run, so the results
+    are bit-identical whatever ``threads``. With ``threads=1`` every task runs at once, in
+    the calling thread, when it is submitted: the serial reference.
+
+    Use as a context manager. If anything raises inside the block (``KeyboardInterrupt``
+    included) or in a task, the tasks still running stop at their next chunk
+    (:func:`mirror_analysis.progress.stop_on`), queued ones never start, and the exception
+    propagates once every thread has ended.
+
+    Parameters
+    ----------
+    threads : int
+        Threads (an integer >= 1).
+
+    Examples
+    --------
+    >>> with Concurrent(2) as tasks:
+    ...     tasks.submit("a", lambda: 1)
+    ...     tasks.submit("b", lambda: tasks.result("a") + 1, after=("a",))
+    ...     tasks.result("b")
+    2
+    """
+
+    def __init__(self, threads: int) -> None:
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads={threads!r}; expected an integer >= 1")
+        self._pool = ThreadPoolExecutor(threads, "train") if threads > 1 else None
+        self._stop = threading.Event()
+        self._futures: dict[str, Future] = {}
+
+    def submit(self, name: str, fn: Callable[[], Any], *, after: Iterable[str] = ()) -> None:
+        """Run ``fn()`` as task ``name`` once the tasks named in ``after`` are done.
+
+        Raises
+        ------
+        ValueError
+            ``name`` was submitted before, or ``after`` names a task not submitted yet
+            (tasks are submitted in an order that respects their dependencies, so a task
+            waiting for another never holds the thread that one needs).
+        """
+        after = tuple(after)
+        if name in self._futures:
+            raise ValueError(f"task {name!r} was submitted already")
+        unknown = [a for a in after if a not in self._futures]
+        if unknown:
+            raise ValueError(f"task {name!r} comes after {unknown}, which are not submitted yet")
+        if self._pool is None:
+            future: Future = Future()
+            try:
+                future.set_result(fn())
+            except Exception as exc:
+                future.set_exception(exc)
+            self._futures[name] = future
+            return
+
+        def task() -> Any:
+            for a in after:
+                self._futures[a].result()
+            with stop_on(self._stop):
+                return fn()
+
+        self._futures[name] = self._pool.submit(task)
+
+    def result(self, name: str) -> Any:
+        """The result of task ``name`` (waiting for it); its exception if it raised."""
+        if name not in self._futures:
+            raise ValueError(f"no task {name!r}; submitted: {sorted(self._futures)}")
+        return self._futures[name].result()
+
+    def __enter__(self) -> Concurrent:
+        return self
+
+    def __exit__(self, kind: type | None, *exc: object) -> None:
+        if kind is not None:
+            self._stop.set()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=kind is not None)
+        if kind is None:
+            for future in self._futures.values():
+                future.result()  # a task nobody asked for still reports its failure

@@ -23,12 +23,14 @@ import pandas as pd
 import mirror_analysis
 from mirror_analysis._threads import single_blas_thread
 from mirror_analysis.claims import KINDS, VALUE_COLUMNS, evaluate, headline
-from sim_bullet.workers import cap_workers
+from sim_bullet.workers import cap_workers, usable_cpus
 
 from . import architectures, closed_loop, figures, recognition, table1, table1_readings, training
 from .cli_checks import folder_argument, run_interruptible
 from .common import (
     DEFAULT_OUT,
+    MODEL_AFTER,
+    MODEL_KINDS,
     REPRODUCE_PRESETS,
     ReproduceConfig,
     Subject,
@@ -36,7 +38,7 @@ from .common import (
     reproduce_config,
     teacher_for,
 )
-from .engines import connect_scheduler, run_seeds
+from .engines import Concurrent, connect_scheduler, run_seeds
 from .registry import REGISTRY
 from .report import (
     Report,
@@ -67,6 +69,20 @@ SECTIONS = (*REPRODUCTION, figures.NAME, *PROBING, CLAIMS)
 DEFAULT_SECTIONS = (*REPRODUCTION, figures.NAME)
 
 
+#: How the stage timings name the training of each model kind.
+MODEL_TITLES = {
+    "hierarchy": "hierarchy",
+    "onestep-som": "one-step SOM",
+    "onestep-hm": "one-step HM",
+    "hierarchy-literal-som": "literal-schedule SOM",
+}
+
+
+def models_of(module: Any) -> tuple[str, ...]:
+    """The model kinds a per-seed experiment uses (``TRAINED_MODELS``; default the hierarchy)."""
+    return tuple(getattr(module, "TRAINED_MODELS", ("hierarchy",)))
+
+
 def experiment(name: str) -> Any:
     """The module of a per-seed experiment (``per_seed``, ``section``), or None."""
     if name in REPRODUCTION:
@@ -83,15 +99,18 @@ def seed_job(
     config: ReproduceConfig,
     cache_dir: Path,
     names: tuple[str, ...],
-    demo_workers: int,
+    workers: int,
     progress: bool,
 ) -> dict[str, pd.DataFrame]:
     """Every stage for one subject; returns its result tables and stage timings.
 
-    BLAS runs on one thread, in process as in a worker: a float32 product can round
-    differently with another number of threads, and the seeds are the parallelism.
+    ``workers`` processes record the demonstrations, then as many threads train the
+    networks side by side (:class:`~analyses.engines.Concurrent`); each experiment starts
+    as soon as the networks it needs are trained. BLAS runs on one thread, in process as in
+    a worker: a float32 product can round differently with another number of threads.
+    Whatever ``workers``, the results are bit-identical.
     """
-    subject = Subject(config, seed, cache_dir, demo_workers=demo_workers, progress=progress)
+    subject = Subject(config, seed, cache_dir, demo_workers=workers, progress=progress)
     timings = []
 
     def stage(name: str, fn: Any) -> Any:
@@ -101,15 +120,23 @@ def seed_job(
         return out
 
     stage("demonstrations", lambda: (subject.demonstrations, subject.test_demonstrations))
-    stage("train hierarchy", lambda: subject.network)
-    if "architectures" in names:
-        stage("train one-step SOM", lambda: subject.onestep_som)
-        stage("train one-step HM", lambda: subject.onestep_hm)
+    modules = {name: experiment(name) for name in names}
+    modules = {name: m for name, m in modules.items() if m is not None}
+    kinds = [k for k in MODEL_KINDS if any(k in models_of(m) for m in modules.values())]
     frames: dict[str, pd.DataFrame] = {}
-    for name in names:
-        module = experiment(name)
-        if module is not None:
-            frames.update(stage(name, lambda m=module: m.per_seed(subject)))
+    with Concurrent(workers) as trainings:
+        for kind in kinds:
+            trainings.submit(
+                kind,
+                lambda k=kind: stage(f"train {MODEL_TITLES[k]}", lambda: subject.model(k)),
+                after=MODEL_AFTER.get(kind, ()),
+            )
+        # each experiment once its models are trained: those needing the hierarchy alone first
+        ready = sorted(modules, key=lambda n: max(kinds.index(k) for k in models_of(modules[n])))
+        for name in ready:
+            for kind in models_of(modules[name]):
+                trainings.result(kind)
+            frames.update(stage(name, lambda m=modules[name]: m.per_seed(subject)))
     frames["timings"] = pd.DataFrame(timings)
     frames["inputs"] = pd.DataFrame(
         [{"seed": seed, "input": k, "key": v} for k, v in sorted(subject.keys.items())],
@@ -166,7 +193,7 @@ def run(
         config=config,
         cache_dir=cache,
         names=names,
-        demo_workers=1 if parallel else workers,
+        workers=1 if parallel else workers,
         progress=progress and not parallel,
     )
     t0 = time.perf_counter()
@@ -369,7 +396,14 @@ def build_parser(prog: str, with_only: bool) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=prog, description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--preset", default="paper", help=f"one of {tuple(REPRODUCE_PRESETS)}")
     parser.add_argument("--seeds", type=int, default=1, help="number of subjects (seeds)")
-    parser.add_argument("--workers", type=int, default=1, help="parallel processes")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=usable_cpus(),
+        help="seeds in parallel processes, or for one seed the processes recording its "
+        "demonstrations and the threads training its networks (default: every usable CPU, "
+        f"{usable_cpus()} here); 1 runs everything in turn",
+    )
     parser.add_argument(
         "--out",
         type=folder_argument("--out"),

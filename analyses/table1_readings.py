@@ -58,6 +58,11 @@ READINGS: dict[str, str] = {
 PAPER_ORDER = tuple(sorted(PAPER_TABLE1, key=lambda w: PAPER_TABLE1[w][0]))
 
 
+#: The model kinds this experiment uses (``analyses.common.MODEL_KINDS``; trained before it
+#: runs).
+TRAINED_MODELS = ("hierarchy", "hierarchy-literal-som")
+
+
 def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
     """Every Table 1 step of one subject: each reading with the hierarchy, and the primary
     reading with the literal-SOM hierarchy (columns ``seed, network, reading`` first)."""

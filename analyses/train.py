@@ -18,10 +18,10 @@ import pandas as pd
 import pyarrow
 
 from mirror_analysis import MirrorNetwork, NetworkConfig, preset
-from mirror_analysis._validation import as_float_array, check_table
+from mirror_analysis._validation import check_table
 from mirror_analysis.config import PRESETS, CodeConfig
-from mirror_analysis.encoding import ACTIONS, WORDS
 from mirror_analysis.network import DEMONSTRATION_COLUMNS
+from mirror_analysis.network import check_demonstrations as check_network_demonstrations
 from mirror_analysis.synthetic import toy_demonstrations
 
 from .cli_checks import check_output_file, run_interruptible, usage_error
@@ -124,11 +124,9 @@ def check_demonstrations(
 ) -> pd.DataFrame:
     """Refuse a demonstration table that training would fail on, naming what is wrong.
 
-    Cheap checks of every row, before any training: the columns of
-    :data:`mirror_analysis.network.DEMONSTRATION_COLUMNS`, at least 2 rows (80 % train,
-    20 % held out), finite numeric vision columns, ``vision_x`` and ``vision_y`` inside
-    the coded ranges of ``codes`` (default :class:`~mirror_analysis.config.CodeConfig`),
-    known actions and words, and a boolean ``direction_change`` where present.
+    The checks of :func:`mirror_analysis.network.check_demonstrations` (columns, finite
+    vision columns inside the coded ranges, known actions and words, boolean direction
+    changes), and at least 2 rows (80 % train, 20 % held out).
 
     Raises
     ------
@@ -138,33 +136,7 @@ def check_demonstrations(
     table = check_table(data, DEMONSTRATION_COLUMNS, what)
     if len(table) < 2:
         raise ValueError(f"{what} has {len(table)} row; expected at least 2 (train and test)")
-    c = codes if codes is not None else CodeConfig()
-    for col, bounds in (("vision_x", c.x_range), ("vision_y", c.y_range), ("vision_phi", None)):
-        values = as_float_array(table[col].to_numpy(), f"{what} column {col!r}")
-        if bounds is not None:
-            outside = (values < bounds[0]) | (values > bounds[1])
-            if outside.any():
-                row = int(np.flatnonzero(outside)[0])
-                raise ValueError(
-                    f"{what} column {col!r} holds {float(values[row])!r} (row {row}); expected "
-                    f"values in [{bounds[0]}, {bounds[1]}]"
-                )
-    for col, names in (("action", ACTIONS), ("behaviour", WORDS)):
-        known = table[col].isin(names).to_numpy()
-        if not known.all():
-            row = int(np.flatnonzero(~known)[0])
-            raise ValueError(
-                f"{what} column {col!r} holds {table[col].iloc[row]!r:.80} (row {row}); "
-                f"expected one of {names}"
-            )
-    if "direction_change" in table.columns:
-        flags = table["direction_change"]
-        if not (pd.api.types.is_bool_dtype(flags) or flags.isin([0, 1]).all()):
-            bad = flags[~flags.isin([0, 1])].iloc[0]
-            raise ValueError(
-                f"{what} column 'direction_change' holds {bad!r}; expected true or false"
-            )
-    return table
+    return check_network_demonstrations(table, codes, what)
 
 
 def read_demonstrations(

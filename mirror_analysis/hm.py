@@ -9,6 +9,8 @@ them sample by sample (``engine='numpy'``) or runs a compiled loop of the same e
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ._validation import as_float_array, check_choice, check_int, check_positive
@@ -104,6 +106,13 @@ def sleep_code_indices(
     units[repeated] = n_rows * n_cols
     units.sort(axis=1)
     return np.where(units == n_rows * n_cols, -1, units).astype(np.int32)
+
+
+def _check_scale(scale: np.ndarray) -> np.ndarray:
+    """Refuse negative wake-rate multipliers."""
+    if np.any(scale < 0):
+        raise ValueError(f"lr_scale must be >= 0, got minimum {scale.min()!r}")
+    return scale
 
 
 class HMArea:
@@ -314,10 +323,34 @@ class HMArea:
         if lr_scale is None:
             scale = np.ones(n, dtype=self.dtype)
         else:
-            scale = as_float_array(lr_scale, "lr_scale", shape=(n,)).astype(self.dtype)
-            if np.any(scale < 0):
-                raise ValueError(f"lr_scale must be >= 0, got minimum {scale.min()!r}")
-        total = n if n_samples is None else int(n_samples)
+            scale = _check_scale(as_float_array(lr_scale, "lr_scale", shape=(n,)))
+            scale = scale.astype(self.dtype)
+        return self.fit_stream(
+            lambda steps: (Z[steps % n], scale[steps % n]),
+            n_samples=n if n_samples is None else n_samples,
+            engine=engine,
+            chunk_size=chunk_size,
+            progress=progress,
+        )
+
+    def fit_stream(
+        self,
+        get_inputs: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+        *,
+        n_samples: int,
+        engine: str = "numba",
+        chunk_size: int = 4096,
+        progress: bool = True,
+    ) -> HMArea:
+        """Wake-sleep on inputs produced chunk by chunk: ``get_inputs(steps) -> (z, lr_scale)``.
+
+        ``z`` is ``(len(steps), n_inputs)`` and ``lr_scale`` ``(len(steps),)`` (see
+        :meth:`fit`). This is how the hierarchy trains on a long demonstration stream
+        without holding all of its codes in memory; the arithmetic is that of :meth:`fit`.
+        """
+        if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)):
+            raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
+        total = int(n_samples)
         if total < 1:
             raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
         check_choice(engine, "engine", ENGINES)
@@ -328,33 +361,30 @@ class HMArea:
         rng = np.random.default_rng(
             np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, self.n_samples_seen_))
         )
-        errors = run_chunks(
-            total,
-            chunk_size,
-            progress,
-            "HM area (wake-sleep)",
-            lambda start, stop: self._train_chunk(Z, scale, start, stop, rng, engine),
-        )
+
+        def train_chunk(start: int, stop: int) -> float:
+            z, scale = get_inputs(np.arange(start, stop))
+            what = f"HM inputs for steps {start}..{stop}"
+            z = as_float_array(z, what, shape=(stop - start, self.n_inputs)).astype(self.dtype)
+            scale = _check_scale(
+                as_float_array(scale, f"lr_scale of the {what}", shape=(stop - start,))
+            )
+            return self._train_chunk(z, scale.astype(self.dtype), rng, engine)
+
+        errors = run_chunks(total, chunk_size, progress, "HM area (wake-sleep)", train_chunk)
         self.n_samples_seen_ += total
         self.reconstruction_error_ = errors
         return self
 
     def _train_chunk(
-        self,
-        Z: np.ndarray,
-        scale: np.ndarray,
-        start: int,
-        stop: int,
-        rng: np.random.Generator,
-        engine: str,
+        self, Z: np.ndarray, scale: np.ndarray, rng: np.random.Generator, engine: str
     ) -> float:
+        """Wake-sleep over the rows of ``Z`` (one chunk) in order; their mean error."""
         c = self.config
-        idx = np.arange(start, stop) % len(Z)
-        codes = sleep_code_indices(
-            rng, stop - start, c.n_rows, c.n_cols, c.n_sleep_draws, c.sleep_sigma
-        )
+        idx = np.arange(len(Z))
+        codes = sleep_code_indices(rng, len(Z), c.n_rows, c.n_cols, c.n_sleep_draws, c.sleep_sigma)
         if engine == "numba":
-            err = np.empty(stop - start, dtype=np.float64)
+            err = np.empty(len(Z), dtype=np.float64)
             hm_train_chunk(
                 self.W_bu,
                 self.W_td,

@@ -17,7 +17,7 @@ Both return every intermediate activation, batch-first, for the probing toolkit.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -33,7 +33,7 @@ from ._validation import (
     check_model_metadata,
     check_table,
 )
-from .config import NetworkConfig
+from .config import CodeConfig, NetworkConfig
 from .encoding import (
     ACTIONS,
     WORDS,
@@ -67,6 +67,77 @@ class TrainingCodes:
     motor: np.ndarray
     language: np.ndarray
     lr_scale: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.vision)
+
+    def rows(self, rows: np.ndarray) -> TrainingCodes:
+        """The codes of the given rows."""
+        return TrainingCodes(
+            self.vision[rows], self.motor[rows], self.language[rows], self.lr_scale[rows]
+        )
+
+
+@dataclass(frozen=True)
+class CodeStream:
+    """Training codes of a demonstration stream, encoded on demand, a chunk at a time.
+
+    ``stream(steps)`` gives the codes of training steps ``steps``, which take the rows in
+    order and cycle (row ``step % n_rows``). The layers train from it chunk by chunk, so
+    a 500,000-step stream is never held encoded (its float64 codes would take 720 MB).
+    Encoding is row by row, so a chunk's codes equal the rows of the whole stream's.
+    """
+
+    n_rows: int
+    encode: Callable[[np.ndarray], TrainingCodes]
+
+    def __call__(self, steps: np.ndarray) -> TrainingCodes:
+        return self.encode(np.asarray(steps) % self.n_rows)
+
+
+def check_demonstrations(
+    data: object, codes: CodeConfig | None = None, what: str = "demonstration table"
+) -> pd.DataFrame:
+    """Refuse a demonstration table that encoding would fail on, naming what is wrong.
+
+    Cheap checks of every row: the columns of :data:`DEMONSTRATION_COLUMNS`, finite
+    numeric vision columns, ``vision_x`` and ``vision_y`` inside the coded ranges of
+    ``codes`` (default :class:`~mirror_analysis.config.CodeConfig`), known actions and
+    words, and a boolean ``direction_change`` where present.
+
+    Raises
+    ------
+    ValueError
+        Naming ``what``, the column, the first bad value and what was expected.
+    """
+    table = check_table(data, DEMONSTRATION_COLUMNS, what)
+    c = codes if codes is not None else CodeConfig()
+    for col, bounds in (("vision_x", c.x_range), ("vision_y", c.y_range), ("vision_phi", None)):
+        values = as_float_array(table[col].to_numpy(), f"{what} column {col!r}")
+        if bounds is not None:
+            outside = (values < bounds[0]) | (values > bounds[1])
+            if outside.any():
+                row = int(np.flatnonzero(outside)[0])
+                raise ValueError(
+                    f"{what} column {col!r} holds {float(values[row])!r} (row {row}); expected "
+                    f"values in [{bounds[0]}, {bounds[1]}]"
+                )
+    for col, names in (("action", ACTIONS), ("behaviour", WORDS)):
+        known = table[col].isin(names).to_numpy()
+        if not known.all():
+            row = int(np.flatnonzero(~known)[0])
+            raise ValueError(
+                f"{what} column {col!r} holds {table[col].iloc[row]!r:.80} (row {row}); "
+                f"expected one of {names}"
+            )
+    if "direction_change" in table.columns:
+        flags = table["direction_change"]
+        if not (pd.api.types.is_bool_dtype(flags) or flags.isin([0, 1]).all()):
+            bad = flags[~flags.isin([0, 1])].iloc[0]
+            raise ValueError(
+                f"{what} column 'direction_change' holds {bad!r}; expected true or false"
+            )
+    return table
 
 
 @dataclass(frozen=True)
@@ -168,6 +239,22 @@ class MirrorNetwork:
         boost = self.config.hm.direction_change_boost
         return TrainingCodes(vision, motor, language, np.where(change, boost, 1.0))
 
+    def code_stream(self, data: pd.DataFrame | TrainingCodes) -> CodeStream:
+        """The training codes of a demonstration table (or of codes), encoded on demand.
+
+        The table is checked whole first (:func:`check_demonstrations`), codes by their
+        shapes and values, so bad input is refused before any training starts.
+        """
+        if isinstance(data, TrainingCodes):
+            self._training_arrays(data)  # refuses wrong shapes and non-finite codes
+            return CodeStream(len(data), data.rows)
+        table = check_demonstrations(data, self.config.codes)
+        columns = [*DEMONSTRATION_COLUMNS]
+        if "direction_change" in table.columns:
+            columns.append("direction_change")
+        table = table[columns].reset_index(drop=True)
+        return CodeStream(len(table), lambda rows: self.encode_demonstrations(table.iloc[rows]))
+
     # -- training ------------------------------------------------------------------------
     def _training_arrays(
         self, data: pd.DataFrame | TrainingCodes
@@ -197,17 +284,15 @@ class MirrorNetwork:
         The numbers of examples per layer are ``config.training.hm_samples`` and
         ``som_samples``, taken in stream order and cycling when the data is shorter.
         """
-        codes = data if isinstance(data, TrainingCodes) else self.encode_demonstrations(data)
-        Z, language, lr_scale = self._training_arrays(codes)
+        stream = self.code_stream(data)
+
+        def hm_inputs(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            Z, _, lr_scale = self._training_arrays(stream(steps))
+            return Z, lr_scale
+
         t = self.config.training
-        self.hm.fit(
-            Z,
-            lr_scale,
-            n_samples=t.hm_samples,
-            **t.loop_options,
-            progress=progress,
-        )
-        return self._fit_som(Z, language, progress)
+        self.hm.fit_stream(hm_inputs, n_samples=t.hm_samples, **t.loop_options, progress=progress)
+        return self._fit_som(stream, progress)
 
     def fit_som(
         self,
@@ -232,16 +317,14 @@ class MirrorNetwork:
                 f"This {type(self).__name__}'s HM area is not trained yet; call fit() or "
                 "start from a trained network's HM area (MirrorNetwork.from_hm)"
             )
-        Z, language, _ = self._training_arrays(data)
-        return self._fit_som(Z, language, progress)
+        return self._fit_som(self.code_stream(data), progress)
 
-    def _fit_som(self, Z: np.ndarray, language: np.ndarray, progress: bool) -> MirrorNetwork:
-        """The SOM stage on arrays already built by :meth:`_training_arrays`."""
-        n = len(Z)
+    def _fit_som(self, stream: CodeStream, progress: bool) -> MirrorNetwork:
+        """The SOM stage on the codes of ``stream``."""
 
         def som_inputs(steps: np.ndarray) -> np.ndarray:
-            rows = steps % n
-            return np.concatenate([language[rows], self.hm.infer(Z[rows])], axis=1)
+            Z, language, _ = self._training_arrays(stream(steps))
+            return np.concatenate([language, self.hm.infer(Z)], axis=1)
 
         t = self.config.training
         self.som.fit_stream(

@@ -17,6 +17,7 @@ presents ``[word, vision, 0]`` and reads the motor part.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -149,6 +150,17 @@ class _OneStepBase:
         lr_scale = as_float_array(codes.lr_scale, "lr_scale", shape=(n,))
         return np.concatenate([language, vision, motor], axis=1), lr_scale
 
+    def input_stream(
+        self, data: pd.DataFrame | TrainingCodes
+    ) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """``steps -> (inputs, lr scales)`` of :meth:`training_inputs`, encoded on demand.
+
+        The data is checked whole first; the codes of each chunk of training steps are
+        made when it is trained on (:class:`~mirror_analysis.network.CodeStream`).
+        """
+        stream = _encoder(self.config).code_stream(data)
+        return lambda steps: self.training_inputs(stream(steps))
+
     def recognition_input(self, vision: object, motor: object) -> tuple[np.ndarray, bool]:
         """``[0, vision, motor]`` for recognition (``motor`` codes or action names)."""
         v, single = as_batch(vision, "vision", self.layout.n_vision)
@@ -254,10 +266,10 @@ class OneStepSOM(_OneStepBase):
 
     def fit(self, data: pd.DataFrame | TrainingCodes, *, progress: bool = True) -> OneStepSOM:
         """Train the map on ``[language, vision, motor]`` of every demonstration step."""
-        I, _ = self.training_inputs(data)
+        inputs = self.input_stream(data)
         t = self.config.training
-        self.som.fit(
-            I,
+        self.som.fit_stream(
+            lambda steps: inputs(steps)[0],
             n_samples=t.som_samples,
             **t.loop_options,
             progress=progress,
@@ -324,11 +336,9 @@ class OneStepHM(_OneStepBase):
 
     def fit(self, data: pd.DataFrame | TrainingCodes, *, progress: bool = True) -> OneStepHM:
         """Wake-sleep on ``[language, vision, motor]`` of every demonstration step."""
-        Z, lr_scale = self.training_inputs(data)
         t = self.config.training
-        self.hm.fit(
-            Z,
-            lr_scale,
+        self.hm.fit_stream(
+            self.input_stream(data),
             n_samples=t.hm_samples,
             **t.loop_options,
             progress=progress,
@@ -396,24 +406,37 @@ def situation_labels(
     return pd.Series(labels, index=data.index, name="situation")
 
 
-def _hierarchy_winners(net: MirrorNetwork, data: pd.DataFrame) -> np.ndarray:
-    codes = net.encode_demonstrations(data)
+def _hierarchy_winners(net: MirrorNetwork, codes: TrainingCodes) -> np.ndarray:
     r = net.hm.infer(np.concatenate([codes.vision, codes.motor], axis=1))
     i = np.concatenate([codes.language.astype(r.dtype), r], axis=1)
     return np.argmin(net.som.distances(i), axis=1)
 
 
-def training_winners(model: OneStepSOM | MirrorNetwork, data: pd.DataFrame) -> np.ndarray:
+def training_winners(
+    model: OneStepSOM | MirrorNetwork, data: pd.DataFrame, *, chunk_size: int = 4096
+) -> np.ndarray:
     """The SOM unit that represents each fully presented step (word, vision and motor).
 
     One-step SOM: the winner of ``[word, vision, motor]``. Hierarchy: the SOM winner of
     ``[word, r]`` with ``r`` the HM response to ``[vision, motor]`` (its training input).
+    Computed ``chunk_size`` steps at a time, so memory does not grow with the table (50,000
+    steps at once took 1.1 GB for the hierarchy's activations and distances).
     """
     if isinstance(model, OneStepSOM):
-        return model.winners(model.training_inputs(data)[0])
-    if isinstance(model, MirrorNetwork):
-        return _hierarchy_winners(model, data)
-    raise ValueError(f"model must be a OneStepSOM or a MirrorNetwork, got {type(model)!r}")
+        inputs = model.input_stream(data)
+
+        def winners(steps: np.ndarray) -> np.ndarray:
+            return model.winners(inputs(steps)[0])
+    elif isinstance(model, MirrorNetwork):
+        stream = model.code_stream(data)
+
+        def winners(steps: np.ndarray) -> np.ndarray:
+            return _hierarchy_winners(model, stream(steps))
+    else:
+        raise ValueError(f"model must be a OneStepSOM or a MirrorNetwork, got {type(model)!r}")
+    n = len(data)
+    parts = [winners(np.arange(a, min(a + chunk_size, n))) for a in range(0, n, chunk_size)]
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
 
 
 def units_per_word_situation(

@@ -1,12 +1,42 @@
-"""Progress display for long work (tqdm), silenced with ``progress=False``."""
+"""Progress display for long work (tqdm), silenced with ``progress=False``; and stopping it.
+
+Long loops run chunk by chunk (:func:`run_chunks`). A caller that runs them on a thread can
+ask them to stop (:func:`stop_on`): the loop ends at its next chunk boundary by raising
+:class:`Stopped`, so a run interrupted in its main thread does not wait for the trainings
+still running on other threads.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 
 import numpy as np
 from tqdm.auto import tqdm
+
+
+class Stopped(RuntimeError):
+    """Long work ended at a chunk boundary because its caller asked it to (:func:`stop_on`)."""
+
+
+_local = threading.local()
+
+
+@contextlib.contextmanager
+def stop_on(event: threading.Event) -> Iterator[None]:
+    """In this thread, make every :func:`run_chunks` loop stop once ``event`` is set.
+
+    The check is made before each chunk, so the loop ends within one chunk's time (well
+    under a second for the training loops) by raising :class:`Stopped`.
+    """
+    previous = getattr(_local, "stop", None)
+    _local.stop = event
+    try:
+        yield
+    finally:
+        _local.stop = previous
 
 
 def progress_bar(total: int, desc: str, enabled: bool = True, unit: str = "sample") -> tqdm:
@@ -34,6 +64,11 @@ def run_chunks(
     """Call ``train_chunk(start, stop)`` over ``range(total)`` in chunks, with a progress bar.
 
     Returns the value each chunk returned (e.g. its mean error) as an array.
+
+    Raises
+    ------
+    Stopped
+        The thread's stop event (:func:`stop_on`) was set before a chunk.
     """
     if (
         isinstance(chunk_size, bool)
@@ -42,8 +77,11 @@ def run_chunks(
     ):
         raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
     out = []
+    stop_event = getattr(_local, "stop", None)
     with progress_bar(total, desc, progress) as bar:
         for start in range(0, total, chunk_size):
+            if stop_event is not None and stop_event.is_set():
+                raise Stopped(f"{desc} stopped after {start} of {total}")
             stop = min(start + chunk_size, total)
             out.append(train_chunk(start, stop))
             bar.update(stop - start)

@@ -17,7 +17,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from importlib import resources
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pybullet
@@ -33,6 +33,10 @@ BASE_HEIGHT_M = WHEEL_RADIUS_M  # the base frame sits on the axle
 #: the whole frame at once (about 0.3 GB at 2048 x 2048, 1.2 GB at 4096 x 4096), so larger
 #: sides exhaust memory, and zero or negative ones crash the renderer.
 MAX_IMAGE_SIDE = 4096
+#: ``changeDynamics`` activation state of the bodies that never move (see :meth:`Arena._build`).
+STATIC_ACTIVATION = pybullet.ACTIVATION_STATE_ENABLE_SLEEPING | pybullet.ACTIVATION_STATE_SLEEP
+_VELOCITY = pybullet.VELOCITY_CONTROL
+_REST = (0.0, 0.0)  # wheel velocities of the braking substeps
 
 
 def _check_image_side(value: object, name: str, note: str = "") -> None:
@@ -191,6 +195,9 @@ class Arena:
     ...     s = arena.apply("forward")
     """
 
+    #: The arena of :meth:`shared` (one per process), if any.
+    _shared: ClassVar[Arena | None] = None
+
     def __init__(self, config: ArenaConfig | None = None, *, gui: bool = False) -> None:
         self.config = config if config is not None else ArenaConfig()
         self.geometry = self.config.geometry
@@ -198,13 +205,32 @@ class Arena:
         with _quiet_c_stdout():
             self._client: BulletClient | None = BulletClient(connection_mode=mode)
         self.client_id: int = self._client._client
-        self._build()
         self._velocities = {a: self.config.wheel_velocities(a) for a in ACTIONS}
-        # Bound client methods, looked up once (BulletClient wraps each attribute access).
-        self._step = self._client.stepSimulation
-        self._motors = self._client.setJointMotorControlArray
-        self._pose = self._client.getBasePositionAndOrientation
-        self.reset(State(self.geometry.depth / 2.0, 0.0, 0.0))
+        cfg = self.config
+        self._forces = (cfg.max_wheel_force, cfg.max_wheel_force)
+        self._drive_steps = range(cfg.drive_substeps)
+        self._brake_steps = range(cfg.substeps - cfg.drive_substeps)
+        self.rebuild()
+
+    @classmethod
+    def shared(cls, config: ArenaConfig | None = None) -> Arena:
+        """This process's shared headless arena for ``config``, rebuilt as new (:meth:`rebuild`).
+
+        For arenas made one after another (each demonstration segment starts a fresh world):
+        they share one physics client and skip its connection (about 20 ms, a few per cent of
+        a 2000-step segment). A call with another configuration closes the shared arena and
+        makes a new one; so does a call after it was closed. Its users do not close it
+        (except after a failure); it lasts as long as the process.
+        """
+        config = config if config is not None else ArenaConfig()
+        arena = Arena._shared
+        if arena is not None and type(arena) is cls and not arena.closed and arena.config == config:
+            arena.rebuild()
+            return arena
+        if arena is not None:
+            arena.close()
+        Arena._shared = arena = cls(config)
+        return arena
 
     # ------------------------------------------------------------------ construction
     @property
@@ -213,6 +239,15 @@ class Arena:
         if self._client is None:
             raise RuntimeError("the arena is closed")
         return self._client
+
+    def rebuild(self) -> None:
+        """Discard the world and build it anew in the same client, as a new ``Arena(config)``.
+
+        ``resetSimulation`` deletes the whole simulation, so the rebuilt world (bodies, ids,
+        the robot at rest mid-arena) runs bit for bit as in a new client.
+        """
+        self._build()
+        self.reset(State(self.geometry.depth / 2.0, 0.0, 0.0))
 
     def _build(self) -> None:
         p = self.client
@@ -254,6 +289,12 @@ class Arena:
         self.target_id = p.createMultiBody(0, -1, vis, [max(g.target_x * u, rt), 0.0, th + rt])
         for body in (*self.wall_ids, self.table_id):
             p.changeDynamics(body, -1, lateralFriction=0.0)
+        # The floor, walls, table and target never move. Asleep, these fixed bodies without
+        # links drop out of each physics step's dynamics and bounding-box updates; the robot
+        # collides with them bit for bit as with them awake (docs/arena.md, section 10).
+        self.static_ids = (self.floor_id, *self.wall_ids, self.table_id, self.target_id)
+        for body in self.static_ids:
+            p.changeDynamics(body, -1, activationState=STATIC_ACTIVATION)
         self.robot_id = p.loadURDF(robot_urdf_path(), [depth / 2, 0.0, BASE_HEIGHT_M])
         joints = {
             p.getJointInfo(self.robot_id, j)[1].decode(): j
@@ -307,21 +348,19 @@ class Arena:
         vl, vr = self._velocities[check_action(action)]
         if self._client is None:
             raise RuntimeError("the arena is closed")
-        cfg = self.config
-        forces = (cfg.max_wheel_force, cfg.max_wheel_force)
-        rid, joints = self.robot_id, self.wheel_joints
-        ctrl = pybullet.VELOCITY_CONTROL
-        step = self._step
+        # Module functions with the client id: BulletClient's wrappers cost a call each.
+        cid, rid, joints, forces = self.client_id, self.robot_id, self.wheel_joints, self._forces
+        motors, step, ctrl = pybullet.setJointMotorControlArray, pybullet.stepSimulation, _VELOCITY
         timed = PhysicsTimer.enabled
         if timed:
             t0 = time.perf_counter()
-        self._motors(rid, joints, ctrl, targetVelocities=(vl, vr), forces=forces)
-        for _ in range(cfg.drive_substeps):
-            step()
-        if cfg.substeps > cfg.drive_substeps:
-            self._motors(rid, joints, ctrl, targetVelocities=(0.0, 0.0), forces=forces)
-            for _ in range(cfg.substeps - cfg.drive_substeps):
-                step()
+        motors(rid, joints, ctrl, targetVelocities=(vl, vr), forces=forces, physicsClientId=cid)
+        for _ in self._drive_steps:
+            step(cid)
+        if self._brake_steps:
+            motors(rid, joints, ctrl, targetVelocities=_REST, forces=forces, physicsClientId=cid)
+            for _ in self._brake_steps:
+                step(cid)
         if timed:
             PhysicsTimer.seconds += time.perf_counter() - t0
             PhysicsTimer.steps += 1
@@ -332,7 +371,7 @@ class Arena:
         """Current state in paper units."""
         if self._client is None:
             raise RuntimeError("the arena is closed")
-        pos, quat = self._pose(self.robot_id)
+        pos, quat = pybullet.getBasePositionAndOrientation(self.robot_id, self.client_id)
         qx, qy, qz, qw = quat
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         u = self.geometry.unit_m
@@ -395,7 +434,6 @@ class Arena:
                 self._client.disconnect()
             finally:
                 self._client = None
-                self._step = self._motors = self._pose = None
 
     @property
     def closed(self) -> bool:

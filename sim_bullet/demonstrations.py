@@ -136,27 +136,26 @@ def run_segment(
     artefact of seeding (they make the table independent of the worker count), and a short
     first 'lift' in every segment would make "first times" frequent (one in every
     ``segment_steps`` steps) where the authors have one per recording.
+
+    The PyBullet world is :meth:`Arena.shared`'s, rebuilt as new for the segment: one physics
+    client serves the segments a process runs, with the results of a new client per segment.
     """
     rng = np.random.default_rng(np.random.SeedSequence(int(cfg.seed), spawn_key=(int(index),)))
     teacher = Teacher(cfg.teacher, cfg.arena.geometry, docking_policy=docking_policy)
     geom = cfg.arena.geometry
-    emb = Arena(cfg.arena) if cfg.backend == "bullet" else KinematicTwin(geometry=geom)
-    cols: dict[str, list] = {
-        k: [] for k in ("ep", "step", "b", "x", "y", "phi", "vx", "vy", "vp", "a")
-    }
-    ep_, st_, b_, x_, y_, p_ = (
-        cols["ep"],
-        cols["step"],
-        cols["b"],
-        cols["x"],
-        cols["y"],
-        cols["phi"],
-    )
-    vx_, vy_, vp_, a_ = cols["vx"], cols["vy"], cols["vp"], cols["a"]
+    emb = Arena.shared(cfg.arena) if cfg.backend == "bullet" else KinematicTwin(geometry=geom)
+    # Per step only the state, its vision frame (flat: x, y, phi, x, ...; floats, which the
+    # garbage collector does not track) and the action are kept; the episode, step and
+    # behaviour columns follow from the episodes' behaviours and lengths.
+    states: list[float] = []
+    visions: list[float] = []
+    actions: list[str] = []
+    episodes: list[tuple[int, int]] = []  # (behaviour index, length)
+    add_state, add_vision, add_action = states.extend, visions.extend, actions.append
+    apply, end_status = emb.apply, teacher.end_status
     try:
         behaviour = "go"
         state = emb.reset(teacher.sample_start_state(behaviour, rng))
-        episode = 0
         rows = 0
         first_lift = index == 0  # the recording's first 'lift' is in segment 0
         policies = {
@@ -171,44 +170,40 @@ def run_segment(
                 first_lift = False
             teacher.reset_episode(behaviour, lift_steps=lift_steps)
             policy = policies[behaviour]
-            bi = _B_INDEX[behaviour]
             steps = 0
             while True:
                 action = policy(state)
-                vis = vision_frame_unchecked(state, behaviour, geom)
-                ep_.append(episode)
-                st_.append(steps)
-                b_.append(bi)
-                x_.append(state.x)
-                y_.append(state.y)
-                p_.append(state.phi)
-                vx_.append(vis[0])
-                vy_.append(vis[1])
-                vp_.append(vis[2])
-                a_.append(ACTION_INDEX[action])
-                state = emb.apply(action)
+                add_state(state)
+                add_vision(vision_frame_unchecked(state, behaviour, geom))
+                add_action(action)
+                state = apply(action)
                 steps += 1
-                status = teacher.end_status(behaviour, state, steps)
+                status = end_status(behaviour, state, steps)
                 if status is not None:
                     break
             rows += steps
-            episode += 1
+            episodes.append((_B_INDEX[behaviour], steps))
             behaviour = teacher.next_behaviour(behaviour, status)
             if cfg.mode == "jump":
                 state = emb.reset(teacher.sample_start_state(behaviour, rng))
-    finally:
-        emb.close()
+    except BaseException:
+        emb.close()  # the next segment connects anew
+        raise
+    b_index, lengths = (np.array(v, dtype=np.int64) for v in zip(*episodes, strict=True))
+    firsts = np.cumsum(lengths) - lengths  # row of each episode's first step
+    x, y, phi = np.array(states, dtype=np.float64).reshape(-1, 3).T
+    vx, vy, vp = np.array(visions, dtype=np.float64).reshape(-1, 3).T
     return {
-        "episode": np.asarray(ep_, dtype=np.int64),
-        "step": np.asarray(st_, dtype=np.int64),
-        "behaviour": np.asarray(b_, dtype=np.int8),
-        "x": np.asarray(x_, dtype=np.float64),
-        "y": np.asarray(y_, dtype=np.float64),
-        "phi": np.asarray(p_, dtype=np.float64),
-        "vision_x": np.asarray(vx_, dtype=np.float64),
-        "vision_y": np.asarray(vy_, dtype=np.float64),
-        "vision_phi": np.asarray(vp_, dtype=np.float64),
-        "action": np.asarray(a_, dtype=np.int8),
+        "episode": np.repeat(np.arange(len(lengths), dtype=np.int64), lengths),
+        "step": np.arange(rows, dtype=np.int64) - np.repeat(firsts, lengths),
+        "behaviour": np.repeat(b_index, lengths).astype(np.int8),
+        "x": np.ascontiguousarray(x),
+        "y": np.ascontiguousarray(y),
+        "phi": np.ascontiguousarray(phi),
+        "vision_x": np.ascontiguousarray(vx),
+        "vision_y": np.ascontiguousarray(vy),
+        "vision_phi": np.ascontiguousarray(vp),
+        "action": np.array([ACTION_INDEX[a] for a in actions], dtype=np.int8),
     }
 
 

@@ -459,6 +459,8 @@ class DockingPolicy:
         if self.critic.shape != (self.code.size,):
             raise ValueError(f"critic shape {self.critic.shape}; expected ({self.code.size},)")
         self._actor_t = np.ascontiguousarray(self.actor.T)  # (n_features, 4)
+        # The same rows by (heading slice, view row, view column): a view, for __call__.
+        self._actor_grid = self._actor_t.reshape(N_HEADING, self.code.rows, self.code.cols, -1)
 
     def content_key(self) -> str:
         """SHA-256 of what the policy computes from: configuration, geometry and weights.
@@ -492,11 +494,11 @@ class DockingPolicy:
         k = min(max(math.floor(state.phi / SLICE_WIDTH + N_HEADING / 2.0), 0), N_HEADING - 1)
         ia, wa = c.axis1(a, c.rows)
         ib, wb = c.axis1(b, c.cols)
-        base = k * c.rows * c.cols
-        idx = [base + i * c.cols + j for i in ia for j in ib]
+        # The active cells are consecutive along each axis, so their rows, in (row, column)
+        # order, are one slice of the grid: the same matrix as indexing with their list.
+        rows = self._actor_grid[k, ia[0] : ia[-1] + 1, ib[0] : ib[-1] + 1].reshape(-1, len(ACTIONS))
         w = np.array([u * v for u in wa for v in wb])
-        q = w @ self._actor_t[idx]
-        return ACTIONS[int(np.argmax(q))]
+        return ACTIONS[(w @ rows).argmax()]
 
     def value(self, state: State) -> float:
         """Critic's value of one state."""

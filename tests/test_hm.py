@@ -194,6 +194,36 @@ def test_fit_learns_a_structured_stream_and_is_deterministic(rng):
     assert not np.array_equal(a.W_td, c.W_td)
 
 
+def test_fit_stream_trains_exactly_as_fit_on_the_whole_array(rng):
+    Z = rng.uniform(0, 2, (700, 7))
+    scale = np.where(rng.random(700) < 0.2, 5.0, 1.0)
+    whole = small_hm(seed=3).fit(Z, scale, n_samples=1500, chunk_size=256, progress=False)
+    asked: list[int] = []
+
+    def inputs(steps):
+        asked.append(len(steps))
+        return Z[steps % 700], scale[steps % 700]
+
+    streamed = small_hm(seed=3).fit_stream(inputs, n_samples=1500, chunk_size=256, progress=False)
+    assert asked == [256] * 5 + [220]  # a chunk at a time, never the whole stream
+    np.testing.assert_array_equal(whole.W_bu, streamed.W_bu)
+    np.testing.assert_array_equal(whole.W_td, streamed.W_td)
+    np.testing.assert_array_equal(whole.reconstruction_error_, streamed.reconstruction_error_)
+
+
+@pytest.mark.parametrize(
+    ("inputs", "match"),
+    [
+        (lambda s: (np.ones((len(s), 6)), np.ones(len(s))), r"steps 0\.\.4 must have shape"),
+        (lambda s: (np.full((len(s), 7), np.nan), np.ones(len(s))), "non-finite"),
+        (lambda s: (np.ones((len(s), 7)), -np.ones(len(s))), ">= 0"),
+    ],
+)
+def test_a_stream_of_bad_inputs_is_refused_naming_the_steps(inputs, match):
+    with pytest.raises(ValueError, match=match):
+        small_hm().fit_stream(inputs, n_samples=4, progress=False)
+
+
 def test_lr_scale_multiplies_the_wake_rate(rng):
     Z = rng.uniform(0, 2, (1, 7))
     a, b = small_hm(seed=1), small_hm(seed=1)

@@ -13,10 +13,11 @@ TOL = {"float64": {"rtol": 1e-9, "atol": 1e-12}, "float32": {"rtol": 2e-4, "atol
 
 
 @pytest.mark.parametrize("dtype", ["float64", "float32"])
-def test_hm_numba_loop_equals_the_one_step_methods(rng, dtype):
+@pytest.mark.parametrize("grid", [(8, 8), (6, 7)])  # 42 units: the last block of rows is short
+def test_hm_numba_loop_equals_the_one_step_methods(rng, dtype, grid):
     Z = rng.uniform(0, 2, (400, 20))
     scale = np.where(rng.random(400) < 0.2, 5.0, 1.0)
-    cfg = HMConfig(n_rows=8, n_cols=8, eta=0.01)
+    cfg = HMConfig(n_rows=grid[0], n_cols=grid[1], eta=0.01)
     fast = HMArea(20, cfg, seed=4, dtype=dtype)
     slow = HMArea(20, cfg, seed=4, dtype=dtype)
     fast.fit(Z, scale, n_samples=600, engine="numba", chunk_size=128, progress=False)
@@ -43,3 +44,17 @@ def test_som_numba_loop_equals_the_one_step_methods(rng, dtype, cutoff):
     slow.fit(X, schedule, engine="numpy", chunk_size=64, progress=False)
     np.testing.assert_array_equal(fast.winners_, slow.winners_)
     np.testing.assert_allclose(fast.W, slow.W, **TOL[dtype])
+
+
+def test_som_numba_winners_equal_numpy_over_a_long_stream(rng):
+    # the paper's schedule over 4,000 steps in chunks that do not divide it: whole-map
+    # updates, then shrinking neighbourhoods whose units carry their next distance along
+    X = rng.uniform(0, 1, (1500, 40))
+    cfg = SOMConfig(n_rows=8, n_cols=9)
+    fast = SOMArea(40, cfg, seed=3, dtype="float64")
+    slow = SOMArea(40, cfg, seed=3, dtype="float64")
+    fast.fit(X, n_samples=4000, engine="numba", chunk_size=700, progress=False)
+    slow.fit(X, n_samples=4000, engine="numpy", chunk_size=700, progress=False)
+    np.testing.assert_array_equal(fast.winners_, slow.winners_)
+    assert len(np.unique(fast.winners_[-1000:])) > cfg.n_units // 2
+    np.testing.assert_allclose(fast.W, slow.W, **TOL["float64"])

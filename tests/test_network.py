@@ -103,6 +103,30 @@ def test_fit_from_arrays_equals_fit_from_the_table(toy):
     assert not np.array_equal(a.hm.W_bu, c.hm.W_bu)
 
 
+def test_the_code_stream_encodes_any_steps_as_the_whole_table_does(toy):
+    data = toy[0].iloc[:3000]
+    net = MirrorNetwork(small_config())
+    whole = net.encode_demonstrations(data)
+    stream = net.code_stream(data)
+    steps = np.arange(2500, 3600)  # runs past the end: the rows cycle
+    chunk = stream(steps)
+    for name in ("vision", "motor", "language", "lr_scale"):
+        np.testing.assert_array_equal(getattr(chunk, name), getattr(whole, name)[steps % 3000])
+
+
+def test_a_bad_row_is_refused_before_any_training(toy):
+    data = toy[0].iloc[:3000].copy()
+    data.loc[data.index[2999], "vision_x"] = 500.0  # the last row: reached only late
+    net = MirrorNetwork(small_config())
+    with pytest.raises(ValueError, match=r"'vision_x' holds 500.0 \(row 2999\); expected"):
+        net.fit(data, progress=False)
+    assert net.hm.n_samples_seen_ == 0
+    data = toy[0].iloc[:3000].copy()
+    data.loc[data.index[5], "action"] = "jump"
+    with pytest.raises(ValueError, match="'action' holds 'jump' \\(row 5\\)"):
+        net.fit(data, progress=False)
+
+
 def test_direction_changes_boost_the_wake_rate(toy):
     data = toy[0].iloc[:500]
     net = MirrorNetwork(small_config())

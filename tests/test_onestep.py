@@ -125,6 +125,9 @@ def test_the_one_step_som_represents_each_word_on_its_own_units(som, toy):
     assert one["units_per_pair"] >= 1.0
     winners = training_winners(som, toy[0])
     assert len(np.unique(winners)) == one["units_used"]
+    # chunk by chunk as at once (the chunks bound the memory, not the result)
+    np.testing.assert_array_equal(winners, training_winners(som, toy[0], chunk_size=333))
+    np.testing.assert_array_equal(winners, training_winners(som, toy[0], chunk_size=10**9))
     with pytest.raises(ValueError, match="OneStepSOM or a MirrorNetwork"):
         training_winners(object(), toy[0])
 

@@ -26,7 +26,12 @@ ENGINE_EXPERIMENTS = ("training", "recognition", "table1")
 
 
 def run_job(
-    config: ReproduceConfig, cache: Path, seeds, names=ENGINE_EXPERIMENTS, **engine
+    config: ReproduceConfig,
+    cache: Path,
+    seeds,
+    names=ENGINE_EXPERIMENTS,
+    seed_workers: int = 1,
+    **engine,
 ) -> list[dict]:
     import functools
 
@@ -35,7 +40,7 @@ def run_job(
         config=config,
         cache_dir=common.check_cache(cache),
         names=tuple(names),
-        demo_workers=1,
+        workers=seed_workers,
         progress=False,
     )
     return run_seeds(job, list(seeds), **engine)
@@ -196,6 +201,51 @@ def test_seeds_give_identical_results_with_1_and_2_workers_and_on_dask(tmp_path)
     assert_same(serial, dask)
 
 
+def test_one_seed_on_two_cores_is_bit_identical_to_the_serial_run(tmp_path):
+    # two processes record the demonstrations, two threads train the four networks
+    names = ("training", "table1", "table1_readings", "architectures")
+    serial = run_job(tiny_config(), tmp_path / "a", [0], names, seed_workers=1)
+    both = run_job(tiny_config(), tmp_path / "b", [0], names, seed_workers=2)
+    assert_same(serial, both)
+    sha = {
+        folder: {
+            p.name: json.loads(p.read_text())["sha256"]
+            for p in (tmp_path / folder / "models").glob("*.json")
+        }
+        for folder in ("a", "b")
+    }
+    assert len(sha["a"]) == 4 and sha["a"] == sha["b"]  # every model file, byte for byte
+    stages = set(both[0]["timings"]["stage"])
+    assert {f"train {t}" for t in pipeline.MODEL_TITLES.values()} <= stages
+
+
+def test_reproduce_on_a_dask_scheduler_address_gives_the_bits_of_joblib(tmp_path):
+    from distributed import LocalCluster
+
+    cfg = tiny_config(seeds=2)
+    joblib = pipeline.run(
+        cfg, out=tmp_path / "joblib", cache_dir=tmp_path / "c1", workers=2, progress=False
+    )
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        dask = pipeline.run(
+            cfg,
+            out=tmp_path / "dask",
+            cache_dir=tmp_path / "c2",
+            scheduler=cluster.scheduler_address,  # the --scheduler path: an address
+            progress=False,
+        )
+    assert (joblib["engine"], dask["engine"]) == ("joblib", "dask")
+    tables = {
+        name: sorted((tmp_path / name / "tables").glob("*.csv")) for name in ("joblib", "dask")
+    }
+    assert [p.name for p in tables["joblib"]] == [p.name for p in tables["dask"]]
+    assert len(tables["joblib"]) > 10
+    for a, b in zip(tables["joblib"], tables["dask"], strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
 def test_probing_results_are_identical_with_1_and_2_workers(tmp_path):
     from conftest import tiny_network_config
 
@@ -292,3 +342,12 @@ def test_a_later_run_keeps_the_sections_of_an_earlier_one_of_the_same_configurat
     retrained = {**now, "inputs": {"0": {"hierarchy": "k2"}}}
     other, stale = pipeline.merge_earlier(earlier, retrained, tmp_path)
     assert other["experiments"] == ["probe_units"] and "table1.md" in stale
+
+
+def test_the_command_uses_every_usable_cpu_by_default():
+    from sim_bullet.workers import usable_cpus
+
+    args = pipeline.build_parser("mirror-analysis reproduce", with_only=True).parse_args([])
+    assert args.workers == usable_cpus()
+    serial = pipeline.build_parser("x", with_only=True).parse_args(["--workers", "1"])
+    assert serial.workers == 1

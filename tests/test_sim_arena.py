@@ -158,6 +158,61 @@ def test_physics_stops_at_the_table_like_the_twin() -> None:
     assert abs(s.y) < 0.2
 
 
+def test_sleeping_fixed_bodies_change_no_bit_of_the_physics() -> None:
+    """The floor, walls, table and target sleep (``Arena.static_ids``, for speed); the robot
+    moves, pushes into walls and the table, and is reset exactly as with them awake."""
+    awake = pybullet.ACTIVATION_STATE_WAKE_UP | pybullet.ACTIVATION_STATE_DISABLE_SLEEPING
+    moves = (["forward"] * 8 + ["right"] * 3 + ["backward"] * 2) * 2
+    starts = [
+        State(6.0, 0.0, 0.0),  # into the table
+        State(30.0, -23.0, math.pi / 2),  # into the right wall
+        State(4.0, 22.0, -0.8),  # into the front-left corner
+        State(62.0, 3.0, math.pi - 0.2),  # into the back wall
+    ]
+    with Arena() as asleep, Arena() as woken:
+        bodies = set(range(asleep.client.getNumBodies()))
+        assert bodies == {*asleep.static_ids, asleep.robot_id}
+        for body in woken.static_ids:
+            woken.client.changeDynamics(body, -1, activationState=awake)
+        touched = set()
+        for start in starts:
+            assert asleep.reset(start) == woken.reset(start)
+            for action in moves:
+                assert asleep.apply(action) == woken.apply(action)
+                assert asleep.pose3d() == woken.pose3d()
+                touched |= {c[2] for c in asleep.client.getContactPoints(asleep.robot_id)}
+        assert touched == {asleep.floor_id, asleep.table_id, *asleep.wall_ids}
+
+
+def test_a_rebuilt_arena_runs_as_a_new_one() -> None:
+    moves = ["forward"] * 8 + ["left"] * 4 + ["backward"] * 3
+    with Arena() as used, Arena() as new:
+        used.reset(State(6.0, 1.0, 0.2))
+        for action in moves:  # against the table: contacts, warm-started impulses
+            used.apply(action)
+        used.rebuild()
+        assert (used.robot_id, used.static_ids) == (new.robot_id, new.static_ids)
+        assert used.state == new.state and used.pose3d() == new.pose3d()
+        for start in (State(6.0, 0.0, 0.0), State(30.0, -23.0, math.pi / 2)):
+            assert used.reset(start) == new.reset(start)
+            for action in moves:
+                assert used.apply(action) == new.apply(action)
+
+
+def test_the_shared_arena_is_one_client_rebuilt_per_use() -> None:
+    first = Arena.shared()
+    first.reset(State(20.0, 5.0, 1.0))
+    first.apply("forward")
+    again = Arena.shared(ArenaConfig())
+    assert again is first and again.client_id == first.client_id
+    assert again.state == pytest.approx(State(33.0, 0.0, 0.0), abs=1e-6)  # rebuilt as new
+    other = Arena.shared(ArenaConfig(solver_iterations=30))  # another configuration
+    assert other is not first and first.closed and other.config.solver_iterations == 30
+    other.close()
+    renewed = Arena.shared()  # after a close: a new client
+    assert renewed is not other and not renewed.closed
+
+
 def test_top_down_image() -> None:
     with Arena() as a:
         a.reset(State(30.0, 0.0, 0.0))

@@ -11,8 +11,24 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sim_bullet import COLUMNS, DockingConfig, TeacherConfig, record_demonstrations, vision_frame
-from sim_bullet.demonstrations import DemonstrationConfig, demonstration_cache_path
+from sim_bullet import (
+    ACTIONS,
+    BEHAVIOURS,
+    COLUMNS,
+    DockingConfig,
+    KinematicTwin,
+    Teacher,
+    TeacherConfig,
+    record_demonstrations,
+    vision_frame,
+)
+from sim_bullet.demonstrations import (
+    DemonstrationConfig,
+    demonstration_cache_path,
+    docking_for,
+    run_segment,
+)
+from sim_bullet.geometry import vision_frame_unchecked
 
 
 @pytest.fixture(scope="module")
@@ -137,6 +153,48 @@ def test_mean_behaviour_lengths(name: str, request: pytest.FixtureRequest) -> No
     print(means.round(1).to_string())
     assert means["count"].min() >= 3
     assert 5 <= full.n.mean() <= 150
+
+
+def _segment_step_by_step(cfg: DemonstrationConfig, index: int, quota: int) -> pd.DataFrame:
+    """:func:`run_segment` written out row by row (twin backend): the reference."""
+    rng = np.random.default_rng(np.random.SeedSequence(cfg.seed, spawn_key=(index,)))
+    teacher = Teacher(cfg.teacher, cfg.arena.geometry, docking_policy=docking_for(cfg))
+    policies = {"go": teacher.go_action, "pick": teacher.pick_action, "lift": teacher.lift_action}
+    twin = KinematicTwin(geometry=cfg.arena.geometry)
+    behaviour, episode, first_lift, rows = "go", 0, index == 0, []
+    state = twin.reset(teacher.sample_start_state(behaviour, rng))
+    while len(rows) < quota:
+        lift_steps = None
+        if behaviour == "lift" and first_lift:
+            lift_steps, first_lift = teacher.first_lift_steps(rng), False
+        teacher.reset_episode(behaviour, lift_steps=lift_steps)
+        step, status = 0, None
+        while status is None:
+            action = policies[behaviour](state)
+            vision = vision_frame_unchecked(state, behaviour, cfg.arena.geometry)
+            b, a = BEHAVIOURS.index(behaviour), ACTIONS.index(action)
+            rows.append((episode, step, b, *state, *vision, a))
+            state = twin.apply(action)
+            step += 1
+            status = teacher.end_status(behaviour, state, step)
+        episode += 1
+        behaviour = teacher.next_behaviour(behaviour, status)
+        if cfg.mode == "jump":
+            state = twin.reset(teacher.sample_start_state(behaviour, rng))
+    names = ["episode", "step", "behaviour", "x", "y", "phi", "vision_x", "vision_y"]
+    df = pd.DataFrame(rows, columns=[*names, "vision_phi", "action"])
+    return df.astype({"behaviour": np.int8, "action": np.int8})
+
+
+@pytest.mark.parametrize(("mode", "index"), [("jump", 0), ("jump", 1), ("continue", 0)])
+def test_segment_columns_are_the_rows_step_by_step(mode: str, index: int) -> None:
+    """The segment keeps per step only state, vision frame and action, and derives the
+    episode, step and behaviour columns from the episodes' lengths."""
+    cfg = DemonstrationConfig(n_steps=600, seed=9, mode=mode, backend="twin")
+    got = pd.DataFrame(run_segment(cfg, index, 600, docking_for(cfg)))
+    expected = _segment_step_by_step(cfg, index, 600)
+    assert len(got) >= 600 and got["episode"].iloc[-1] > 3
+    pd.testing.assert_frame_equal(got, expected, check_exact=True)
 
 
 def test_same_seed_identical_with_1_and_2_workers() -> None:
