@@ -271,34 +271,46 @@ def cached_frames(
     return {key: cached_frame(entry, lambda k=key: part(k)) for key, entry in entries.items()}
 
 
-def cached_model(
-    entry: Entry, cls: Any, build: Callable[[], Any], *, config_hash: str, seed: int
-) -> tuple[Any, str]:
-    """A cached model checked against what it must be, or a newly built, trained and saved one.
+def load_cached_model(
+    entry: Entry, cls: Any, *, config_hash: str, seed: int
+) -> tuple[Any, str] | None:
+    """The cached model of ``entry`` if it checks out, else None (and nothing is trained).
 
     The entry's sidecar and checksum must match; the model must load, be fitted, and carry the
     configuration hash and seed asked for. Anything else (an untrained network, another
-    seed's model, a malformed file) is a warning and a retrain. Returns the model and its
-    content key (the SHA-256 of its file).
+    seed's model, a malformed file) is a warning, and None. Returns the model and its content
+    key (the SHA-256 of its file).
     """
-    if entry.path.exists() or sidecar_path(entry.path).exists():
-        try:
-            record = read_entry(entry.path, entry.key, entry.record)
-            model = cls.load(entry.path)
-            problems = [
-                f"{what} {found!r}, expected {want!r}"
-                for what, found, want in (
-                    ("config hash", model.config.hash(), config_hash),
-                    ("seed", model.config.seed, seed),
-                    ("fitted", model.is_fitted_, True),
-                )
-                if found != want
-            ]
-            if problems:
-                raise CacheEntryError("; ".join(problems))
-            return model, record["sha256"]
-        except Exception as exc:  # any failure to validate: retrain, never use
-            log.warning("cached model %s is unusable (%s); retraining it", entry.path, exc)
+    if not (entry.path.exists() or sidecar_path(entry.path).exists()):
+        return None
+    try:
+        record = read_entry(entry.path, entry.key, entry.record)
+        model = cls.load(entry.path)
+        problems = [
+            f"{what} {found!r}, expected {want!r}"
+            for what, found, want in (
+                ("config hash", model.config.hash(), config_hash),
+                ("seed", model.config.seed, seed),
+                ("fitted", model.is_fitted_, True),
+            )
+            if found != want
+        ]
+        if problems:
+            raise CacheEntryError("; ".join(problems))
+        return model, record["sha256"]
+    except Exception as exc:  # any failure to validate: retrain, never use
+        log.warning("cached model %s is unusable (%s); retraining it", entry.path, exc)
+        return None
+
+
+def cached_model(
+    entry: Entry, cls: Any, build: Callable[[], Any], *, config_hash: str, seed: int
+) -> tuple[Any, str]:
+    """A cached model checked against what it must be (:func:`load_cached_model`), or a
+    newly built, trained and saved one. Returns the model and its content key."""
+    found = load_cached_model(entry, cls, config_hash=config_hash, seed=seed)
+    if found is not None:
+        return found
     model = build()
     digest = write_entry(entry.path, model.save, entry.record)
     return model, digest
@@ -314,10 +326,18 @@ MODEL_KINDS: dict[str, Any] = {
     "onestep-hm": OneStepHM,
     "hierarchy-literal-som": MirrorNetwork,
 }
-#: The models each model kind is trained from (the literal-schedule SOM sits on the
-#: hierarchy's trained HM area); the others are trained from the demonstrations alone.
-MODEL_AFTER: dict[str, tuple[str, ...]] = {"hierarchy-literal-som": ("hierarchy",)}
-#: The :class:`Subject` attribute of each model kind whose name is not the kind's.
+#: The training stages of a subject, in the order they are handed to the threads, with the
+#: stages each one trains from. ``hierarchy-hm`` is the hierarchy's HM area (its first
+#: stage, no model file of its own): the hierarchy's SOM area and the literal-schedule SOM
+#: area both train on it, side by side; every other model trains from the demonstrations.
+TRAINING_STAGES: dict[str, tuple[str, ...]] = {
+    "hierarchy-hm": (),
+    "onestep-hm": (),
+    "hierarchy": ("hierarchy-hm",),
+    "hierarchy-literal-som": ("hierarchy-hm",),
+    "onestep-som": (),
+}
+#: The :class:`Subject` attribute of each training stage whose name is not the stage's.
 MODEL_ATTRIBUTES: dict[str, str] = {"hierarchy": "network"}
 #: The SOM schedule read literally from the paper ("sigma = 12 ... a fast linear reduction
 #: to 0.1 ... finer training with sigma from 1 to 0.01"): 12 -> 0.1 over the first 10 % of
@@ -370,24 +390,18 @@ class Subject:
     def test_demonstrations(self) -> pd.DataFrame:
         return self.record(self.config.test_steps, "test")
 
-    def _train(self, kind: str) -> Any:
-        cls = MODEL_KINDS[kind]
+    def _model_entry(self, kind: str) -> tuple[Entry, NetworkConfig]:
+        """The cache entry of the model of ``kind`` and its network configuration.
+
+        Its key holds the configuration (for the literal-schedule network, with the literal
+        SOM schedule), the seed, the model schemas, the package version and the content key
+        of the demonstrations. The literal-schedule network's HM area is the hierarchy's,
+        which the same configuration, seed and demonstrations determine bit for bit.
+        """
         net_config = self.config.for_seed(self.seed)
-        inputs = {"demonstrations": self.input_key("demonstrations")}
-        if kind == "hierarchy-literal-som":  # the hierarchy's HM, its SOM trained again
+        if kind == "hierarchy-literal-som":
             som = dataclasses.replace(net_config.som, sigma_knots=LITERAL_SIGMA_KNOTS)
             net_config = net_config.replace(som=som)
-            inputs["hierarchy"] = self.input_key("hierarchy")
-
-            def build() -> Any:
-                return MirrorNetwork.from_hm(self.network, net_config).fit_som(
-                    self.demonstrations, progress=self.progress
-                )
-        else:
-
-            def build() -> Any:
-                return cls(net_config).fit(self.demonstrations, progress=self.progress)
-
         entry = Entry.make(
             self.cache_dir / "models",
             "model",
@@ -395,17 +409,50 @@ class Subject:
             ".npz",
             schemas={k: v for k, v in code_schemas().items() if k in ("models", "model_file")},
             config=net_config.to_dict(),
-            inputs=inputs,
+            inputs={"demonstrations": self.input_key("demonstrations")},
         )
+        return entry, net_config
+
+    def _train(self, kind: str) -> Any:
+        entry, net_config = self._model_entry(kind)
+        if kind == "hierarchy":  # the SOM stage on the trained HM area
+
+            def build() -> Any:
+                return self.hierarchy_hm.fit_som(self.demonstrations, progress=self.progress)
+        elif kind == "hierarchy-literal-som":  # the hierarchy's HM, its SOM trained again
+
+            def build() -> Any:
+                return MirrorNetwork.from_hm(self.hierarchy_hm, net_config).fit_som(
+                    self.demonstrations, progress=self.progress
+                )
+        else:
+
+            def build() -> Any:
+                return MODEL_KINDS[kind](net_config).fit(
+                    self.demonstrations, progress=self.progress
+                )
+
         model, digest = cached_model(
-            entry,
-            cls,
-            build,
-            config_hash=net_config.hash(),
-            seed=int(self.seed),
+            entry, MODEL_KINDS[kind], build, config_hash=net_config.hash(), seed=int(self.seed)
         )
         self.keys[kind] = digest
         return model
+
+    @functools.cached_property
+    def hierarchy_hm(self) -> MirrorNetwork:
+        """The hierarchy with its HM area trained: the cached hierarchy, or its first stage.
+
+        Not yet trained, this is a network whose SOM area :attr:`network` then trains in
+        place (:meth:`MirrorNetwork.fit_hm`, then :meth:`MirrorNetwork.fit_som`, is
+        :meth:`MirrorNetwork.fit`); meanwhile the literal-schedule network copies its HM area.
+        """
+        entry, net_config = self._model_entry("hierarchy")
+        found = load_cached_model(
+            entry, MirrorNetwork, config_hash=net_config.hash(), seed=int(self.seed)
+        )
+        if found is not None:
+            return found[0]
+        return MirrorNetwork(net_config).fit_hm(self.demonstrations, progress=self.progress)
 
     @functools.cached_property
     def network(self) -> MirrorNetwork:
@@ -425,9 +472,11 @@ class Subject:
         return self._train("hierarchy-literal-som")
 
     def model(self, kind: str) -> Any:
-        """The model of ``kind`` (one of :data:`MODEL_KINDS`), loaded or trained once."""
-        if kind not in MODEL_KINDS:
-            raise ValueError(f"unknown model kind {kind!r}; expected one of {tuple(MODEL_KINDS)}")
+        """The model of ``kind`` (a stage of :data:`TRAINING_STAGES`), loaded or trained once."""
+        if kind not in TRAINING_STAGES:
+            raise ValueError(
+                f"unknown model kind {kind!r}; expected one of {tuple(TRAINING_STAGES)}"
+            )
         return getattr(self, MODEL_ATTRIBUTES.get(kind, kind.replace("-", "_")))
 
     @property

@@ -29,9 +29,8 @@ from . import architectures, closed_loop, figures, recognition, table1, table1_r
 from .cli_checks import folder_argument, run_interruptible
 from .common import (
     DEFAULT_OUT,
-    MODEL_AFTER,
-    MODEL_KINDS,
     REPRODUCE_PRESETS,
+    TRAINING_STAGES,
     ReproduceConfig,
     Subject,
     check_cache,
@@ -71,7 +70,8 @@ DEFAULT_SECTIONS = (*REPRODUCTION, figures.NAME)
 
 #: How the stage timings name the training of each model kind.
 MODEL_TITLES = {
-    "hierarchy": "hierarchy",
+    "hierarchy-hm": "hierarchy HM area",
+    "hierarchy": "hierarchy SOM area",
     "onestep-som": "one-step SOM",
     "onestep-hm": "one-step HM",
     "hierarchy-literal-som": "literal-schedule SOM",
@@ -122,14 +122,18 @@ def seed_job(
     stage("demonstrations", lambda: (subject.demonstrations, subject.test_demonstrations))
     modules = {name: experiment(name) for name in names}
     modules = {name: m for name, m in modules.items() if m is not None}
-    kinds = [k for k in MODEL_KINDS if any(k in models_of(m) for m in modules.values())]
+    used = {k for m in modules.values() for k in models_of(m)}
+    kinds = [k for k, needs in TRAINING_STAGES.items() if k in used]
+    kinds = [
+        k for k in TRAINING_STAGES if k in kinds or any(k in TRAINING_STAGES[u] for u in kinds)
+    ]
     frames: dict[str, pd.DataFrame] = {}
     with Concurrent(workers) as trainings:
         for kind in kinds:
             trainings.submit(
                 kind,
                 lambda k=kind: stage(f"train {MODEL_TITLES[k]}", lambda: subject.model(k)),
-                after=MODEL_AFTER.get(kind, ()),
+                after=TRAINING_STAGES[kind],
             )
         # each experiment once its models are trained: those needing the hierarchy alone first
         ready = sorted(modules, key=lambda n: max(kinds.index(k) for k in models_of(modules[n])))

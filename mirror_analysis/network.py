@@ -285,6 +285,23 @@ class MirrorNetwork:
         ``som_samples``, taken in stream order and cycling when the data is shorter.
         """
         stream = self.code_stream(data)
+        self._fit_hm(stream, progress)
+        return self._fit_som(stream, progress)
+
+    def fit_hm(
+        self,
+        data: pd.DataFrame | TrainingCodes,
+        *,
+        progress: bool = True,
+    ) -> MirrorNetwork:
+        """Train the HM area alone, by wake-sleep on ``z = [vision, motor]``: the first stage
+        of :meth:`fit` (``config.training.hm_samples`` examples). :meth:`fit_som` then
+        completes the network exactly as :meth:`fit` would have."""
+        self._fit_hm(self.code_stream(data), progress)
+        return self
+
+    def _fit_hm(self, stream: CodeStream, progress: bool) -> None:
+        """The HM stage on the codes of ``stream``."""
 
         def hm_inputs(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             Z, _, lr_scale = self._training_arrays(stream(steps))
@@ -292,7 +309,6 @@ class MirrorNetwork:
 
         t = self.config.training
         self.hm.fit_stream(hm_inputs, n_samples=t.hm_samples, **t.loop_options, progress=progress)
-        return self._fit_som(stream, progress)
 
     def fit_som(
         self,

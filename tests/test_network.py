@@ -103,6 +103,18 @@ def test_fit_from_arrays_equals_fit_from_the_table(toy):
     assert not np.array_equal(a.hm.W_bu, c.hm.W_bu)
 
 
+def test_fit_is_fit_hm_then_fit_som(toy):
+    data = toy[0].iloc[:2000]
+    cfg = small_config(samples=3000)
+    whole = MirrorNetwork(cfg).fit(data, progress=False)
+    staged = MirrorNetwork(cfg).fit_hm(data, progress=False)
+    assert not staged.is_fitted_ and staged.hm.n_samples_seen_ == 3000
+    staged.fit_som(data, progress=False)
+    for a, b in ((whole.hm.W_bu, staged.hm.W_bu), (whole.som.W, staged.som.W)):
+        np.testing.assert_array_equal(a, b)
+    assert staged.is_fitted_
+
+
 def test_the_code_stream_encodes_any_steps_as_the_whole_table_does(toy):
     data = toy[0].iloc[:3000]
     net = MirrorNetwork(small_config())

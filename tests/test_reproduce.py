@@ -155,7 +155,8 @@ def test_tiny_run_end_to_end_then_from_cache(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in cache.rglob("*") if p.is_file()} == files
     same = json.dumps(second["results"], sort_keys=True, default=str)
     assert same == json.dumps(first["results"], sort_keys=True, default=str)
-    assert second["stage_seconds_summed_over_seeds"]["train hierarchy"] < 2.0
+    stages = second["stage_seconds_summed_over_seeds"]
+    assert stages["train hierarchy HM area"] + stages["train hierarchy SOM area"] < 2.0
     # one experiment alone, through its script's run(); the earlier sections stay indexed
     alone = table1.run(cfg, out=out, cache_dir=cache, progress=False)
     errors = [json.dumps(r["results"]["table1_errors"], default=str) for r in (alone, first)]
