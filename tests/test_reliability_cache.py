@@ -92,14 +92,14 @@ def test_a_results_schema_bump_recomputes_results_only(cache, monkeypatch):
 
 def test_a_changed_model_recomputes_its_results(cache, monkeypatch):
     models, results = contents(cache, "models"), contents(cache, "results")
-    fit = MirrorNetwork.fit
+    fit_som = MirrorNetwork.fit_som  # the hierarchy's last stage
 
     def changed_fit(self, *args, **kwargs):  # new arithmetic: other weights
-        fit(self, *args, **kwargs)
+        fit_som(self, *args, **kwargs)
         self.som.W[...] = np.roll(self.som.W, 1, axis=1)
         return self
 
-    monkeypatch.setattr(MirrorNetwork, "fit", changed_fit)
+    monkeypatch.setattr(MirrorNetwork, "fit_som", changed_fit)
     monkeypatch.setattr(common, "MODELS_SCHEMA", common.MODELS_SCHEMA + 1)
     run_table1(cache)
     (new_model,) = set(contents(cache, "models")) - set(models)

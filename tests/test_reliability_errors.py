@@ -50,6 +50,7 @@ def no_work(monkeypatch: pytest.MonkeyPatch) -> None:
 
     monkeypatch.setattr(analyses.train, "run", forbidden)
     monkeypatch.setattr(MirrorNetwork, "fit", forbidden)
+    monkeypatch.setattr(MirrorNetwork, "fit_hm", forbidden)  # the reproduction's first stage
     monkeypatch.setattr(sim_bullet, "record_demonstrations", forbidden)
 
 
