@@ -123,10 +123,8 @@ def seed_job(
     modules = {name: experiment(name) for name in names}
     modules = {name: m for name, m in modules.items() if m is not None}
     used = {k for m in modules.values() for k in models_of(m)}
-    kinds = [k for k, needs in TRAINING_STAGES.items() if k in used]
-    kinds = [
-        k for k in TRAINING_STAGES if k in kinds or any(k in TRAINING_STAGES[u] for u in kinds)
-    ]
+    needed = used | {before for k in used for before in TRAINING_STAGES[k]}
+    kinds = [k for k in TRAINING_STAGES if k in needed]  # in the order handed to the threads
     frames: dict[str, pd.DataFrame] = {}
     with Concurrent(workers) as trainings:
         for kind in kinds:
