@@ -414,6 +414,9 @@ class Subject:
         return entry, net_config
 
     def _train(self, kind: str) -> Any:
+        staged = self.__dict__.get("hierarchy_hm")
+        if kind == "hierarchy" and staged is not None and staged.is_fitted_:
+            return staged  # read whole from the cache by hierarchy_hm: not read twice
         entry, net_config = self._model_entry(kind)
         if kind == "hierarchy":  # the SOM stage on the trained HM area
 
@@ -451,6 +454,7 @@ class Subject:
             entry, MirrorNetwork, config_hash=net_config.hash(), seed=int(self.seed)
         )
         if found is not None:
+            self.keys["hierarchy"] = found[1]
             return found[0]
         return MirrorNetwork(net_config).fit_hm(self.demonstrations, progress=self.progress)
 
