@@ -13,14 +13,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.experiments import (
+from mirror_analysis.reproduction.experiments import (
     recognition_accuracy,
     recognition_steps,
     table1_counts,
     table1_protocol,
     word_sensitivity,
 )
-from mirror_analysis.onestep import (
+from mirror_analysis.reproduction.onestep import (
     language_bias_summary,
     units_per_word_situation,
     word_motor_effect,

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.encoding import WORDS
+from mirror_analysis.model.encoding import WORDS
 
 from .common import Subject, cached_frame, cached_frames
 from .entry import entry_points

@@ -25,8 +25,8 @@ import pandas as pd
 
 import mirror_analysis
 from mirror_analysis import MirrorNetwork, NetworkConfig, preset
-from mirror_analysis.modelfile import atomic_write_bytes
-from mirror_analysis.onestep import OneStepHM, OneStepSOM
+from mirror_analysis.model.modelfile import atomic_write_bytes
+from mirror_analysis.reproduction.onestep import OneStepHM, OneStepSOM
 from sim_bullet._cache import CacheEntryError, read_entry, sidecar_path, write_entry
 
 from .report import check_writable
@@ -59,7 +59,7 @@ def code_schemas() -> dict[str, int]:
     An entry whose recorded schemas differ from these (or whose package version differs) is
     stale: never used, and removed by ``mirror-analysis cache prune``.
     """
-    from mirror_analysis.modelfile import SCHEMA_VERSION as MODEL_FILE_SCHEMA
+    from mirror_analysis.model.modelfile import SCHEMA_VERSION as MODEL_FILE_SCHEMA
     from sim_bullet.demonstrations import code_schemas as sim_schemas
 
     return {

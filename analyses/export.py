@@ -4,7 +4,7 @@ As a lab stores one recording session per file, each seed (subject) of a reprodu
 ``sub-seed<seed>_ses-<preset>.nwb`` in the ``--nwb`` folder, holding three blocks on one
 clock:
 
-0. the intact network in every condition (:data:`mirror_analysis.probes.CONDITIONS`) over
+0. the intact network in every condition (:data:`mirror_analysis.probing.probes.CONDITIONS`) over
    the probing trials (held-out episodes, ``analyses.probing.trials``);
 1. an electrode-like stimulation: :data:`STIMULATION_CURRENT` injected into the net input
    of the subject's mirror units at both performance steps (``HM.r1`` and ``HM.r2``), and
@@ -25,9 +25,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mirror_analysis.export import MissingExtraError, check_target, require
-from mirror_analysis.perturb import Perturbation, Perturbed, lesion
-from mirror_analysis.probes import Recording, record
+from mirror_analysis.model.perturb import Perturbation, Perturbed, lesion
+from mirror_analysis.probing.export import MissingExtraError, check_target, require
+from mirror_analysis.probing.probes import Recording, record
 from mirror_analysis.progress import progress_bar
 
 from .cli_checks import folder_argument, run_interruptible, usage_error
@@ -42,7 +42,7 @@ STIMULATION_CURRENT = 1.0
 #: Conditions of the perturbed blocks: action observation and execution.
 PERTURBED_CONDITIONS = ("observation", "execution")
 #: The class whose units the perturbed blocks stimulate and lesion
-#: (one of :data:`mirror_analysis.classify.CLASSES`).
+#: (one of :data:`mirror_analysis.probing.classify.CLASSES`).
 PERTURBED_CLASS = "mirror"
 
 
@@ -80,7 +80,7 @@ def blocks(subject: Subject) -> list[Recording]:
 
 def export_seed(subject: Subject, folder: Path, *, spikes: bool, overwrite: bool) -> Path:
     """Write the subject's NWB file into ``folder``; returns its path."""
-    from mirror_analysis.nwb import write_nwb
+    from mirror_analysis.probing.nwb import write_nwb
 
     classes = unit_classes(subject)
     units = classes[classes["definition"] == "field"]

@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.experiments import activation_frames
 from mirror_analysis.plots import (
     motor_fields,
     plot_activation_sequence,
@@ -17,6 +16,7 @@ from mirror_analysis.plots import (
     plot_motor_fields,
     plot_som_fields,
 )
+from mirror_analysis.reproduction.experiments import activation_frames
 
 from .common import Subject
 from .entry import entry_points

@@ -22,7 +22,7 @@ import pandas as pd
 
 import mirror_analysis
 from mirror_analysis._threads import single_blas_thread
-from mirror_analysis.claims import KINDS, VALUE_COLUMNS, evaluate, headline
+from mirror_analysis.stats.claims import KINDS, VALUE_COLUMNS, evaluate, headline
 from sim_bullet.workers import cap_workers, usable_cpus
 
 from . import architectures, closed_loop, figures, recognition, table1, table1_readings, training

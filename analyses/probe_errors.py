@@ -25,9 +25,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from mirror_analysis.claims import format_interval
-from mirror_analysis.encoding import ACTIONS, WORDS
-from mirror_analysis.experiments import (
+from mirror_analysis.model.encoding import ACTIONS, WORDS
+from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
+from mirror_analysis.reproduction.experiments import (
     PAPER_TABLE1,
     SIGNS,
     recognition_error_tables,
@@ -35,7 +35,7 @@ from mirror_analysis.experiments import (
     table1_error_tables,
     worst_unit_agreement,
 )
-from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
+from mirror_analysis.stats.claims import format_interval
 
 from . import registry
 from .common import Subject
@@ -172,7 +172,8 @@ def cell_rates(confusion: pd.DataFrame) -> pd.DataFrame:
 def most_failing_values(confusion: pd.DataFrame) -> pd.DataFrame:
     """The per-seed values of the ``table1_most_failing_<word>`` registry entries.
 
-    For each behaviour of :data:`~mirror_analysis.experiments.PAPER_TABLE1` and each seed:
+    For each behaviour of :data:`~mirror_analysis.reproduction.experiments.PAPER_TABLE1` and each
+    seed:
     the errors per 1000 steps at the paper's most failing cell (e.g. 'go': forward, '-'
     wrongly inactive) minus the mean of the other seven (motor unit, sign) cells of that
     behaviour (:func:`cell_rates`, intact network). Positive when the paper's cell fails

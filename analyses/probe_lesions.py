@@ -24,17 +24,17 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from mirror_analysis import lesions as L
-from mirror_analysis.claims import format_interval
-from mirror_analysis.classify import motor_receptive_fields
-from mirror_analysis.encoding import ACTIONS
+from mirror_analysis.model.encoding import ACTIONS
 from mirror_analysis.plots.lesions import (
     plot_ablation_curves,
     plot_class_lesions,
     plot_dissociation,
     plot_field_lesions,
 )
-from mirror_analysis.statistics import summarise
+from mirror_analysis.probing import lesions as L
+from mirror_analysis.probing.classify import motor_receptive_fields
+from mirror_analysis.stats.claims import format_interval
+from mirror_analysis.stats.summary import summarise
 
 from . import registry
 from .common import Subject
@@ -250,7 +250,7 @@ def effect(
     digits: int = 2,
     bounds: tuple[float, float] | None = None,
 ) -> str:
-    """'mean [95 % interval]' over seeds (:func:`mirror_analysis.claims.interval`; NaN
+    """'mean [95 % interval]' over seeds (:func:`mirror_analysis.stats.claims.interval`; NaN
     seeds left out), '' with no value."""
     return format_interval(values, bounds, f".{digits}f", empty="")
 

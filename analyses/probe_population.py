@@ -22,14 +22,14 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.claims import format_interval
 from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot_rdms
-from mirror_analysis.population import (
+from mirror_analysis.probing.population import (
     condition_rdms,
     cross_decoding,
     rdm_similarity,
     subspace_alignment,
 )
+from mirror_analysis.stats.claims import format_interval
 
 from . import registry
 from .common import Subject

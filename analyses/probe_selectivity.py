@@ -26,9 +26,8 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.claims import format_interval
 from mirror_analysis.plots.maps import plot_eta_map, plot_preference_map
-from mirror_analysis.selectivity import (
+from mirror_analysis.probing.selectivity import (
     action_topography,
     behaviour_purity_test,
     som_preferences,
@@ -36,6 +35,7 @@ from mirror_analysis.selectivity import (
     unit_selectivity,
     winner_stability,
 )
+from mirror_analysis.stats.claims import format_interval
 
 from . import registry
 from .common import Subject

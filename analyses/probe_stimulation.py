@@ -21,10 +21,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.claims import interval
-from mirror_analysis.encoding import encode_vision
+from mirror_analysis.model.encoding import encode_vision
 from mirror_analysis.plots.stimulation import plot_direct_vs_loop, plot_dose_response
-from mirror_analysis.stimulation import (
+from mirror_analysis.probing.stimulation import (
     MEASURES,
     SITE_LABELS,
     Context,
@@ -36,6 +35,7 @@ from mirror_analysis.stimulation import (
     set_curves,
     stimulation_sets,
 )
+from mirror_analysis.stats.claims import interval
 
 from . import registry
 from .common import Subject
@@ -81,7 +81,7 @@ def trial_context(subject: Subject) -> Context:
 
 
 def motor_fields(subject: Subject) -> np.ndarray:
-    from mirror_analysis.classify import motor_receptive_fields
+    from mirror_analysis.probing.classify import motor_receptive_fields
 
     return motor_receptive_fields(subject.network, level=RF_LEVEL)
 
@@ -307,7 +307,7 @@ def effect(
     *,
     percent: bool = True,
 ) -> str:
-    """'mean [95 % interval low, high]' over seeds (:func:`mirror_analysis.claims.interval`:
+    """'mean [95 % interval low, high]' over seeds (:func:`mirror_analysis.stats.claims.interval`:
     bounded for a rate, Student-t for ``bounds=None``), in percent or to two decimals."""
     x = np.asarray(values, dtype=np.float64)
     x = x[np.isfinite(x)]

@@ -22,14 +22,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.encoding import WORDS, encode_vision
-from mirror_analysis.perturb import Perturbed
+from mirror_analysis.model.encoding import WORDS, encode_vision
+from mirror_analysis.model.perturb import Perturbed
 from mirror_analysis.plots.stimulation import (
     plot_closed_loop_paths,
     plot_survey_maps,
     plot_switch_curves,
 )
-from mirror_analysis.stimulation import (
+from mirror_analysis.probing.stimulation import (
     action_criterion,
     check_doses,
     dose_response,

@@ -21,15 +21,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mirror_analysis import classify as C
-from mirror_analysis.claims import interval
 from mirror_analysis.plots.units import (
     plot_class_map,
     plot_class_proportions,
     plot_congruence,
     plot_overlap,
 )
-from mirror_analysis.statistics import odds_ratio
+from mirror_analysis.probing import classify as C
+from mirror_analysis.stats.claims import interval
+from mirror_analysis.stats.summary import odds_ratio
 
 from .common import Subject
 from .entry import entry_points

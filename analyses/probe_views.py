@@ -16,9 +16,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis import views as V
-from mirror_analysis.claims import format_interval
-from mirror_analysis.classify import CLASSES
 from mirror_analysis.plots.views import (
     plot_observation_execution,
     plot_raster,
@@ -26,7 +23,10 @@ from mirror_analysis.plots.views import (
     plot_trajectories,
     plot_tuning_curves,
 )
-from mirror_analysis.probes import Recording
+from mirror_analysis.probing import views as V
+from mirror_analysis.probing.classify import CLASSES
+from mirror_analysis.probing.probes import Recording
+from mirror_analysis.stats.claims import format_interval
 from sim_bullet.geometry import DEFAULT_GEOMETRY
 
 from .common import Subject

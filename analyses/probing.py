@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.encoding import WORDS
-from mirror_analysis.probes import CONDITIONS, Recording, record
+from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.probing.probes import CONDITIONS, Recording, record
 
 from .common import Entry, Subject, cached_frame, cached_frames
 
@@ -169,7 +169,7 @@ def recording(subject: Subject) -> Recording:
 
 def unit_cells(subject: Subject) -> pd.DataFrame:
     """Every HM unit tested in every behaviour x action cell of every condition."""
-    from mirror_analysis.classify import cell_modulation
+    from mirror_analysis.probing.classify import cell_modulation
 
     return cached(subject, "probe-cells", lambda: cell_modulation(recording(subject)))
 
@@ -178,7 +178,11 @@ def unit_classes(subject: Subject) -> pd.DataFrame:
     """The HM units' classes under the field's definitions (``definition == 'field'``:
     mirror / canonical / purely_motor / visual / unmodulated) and, for comparison, under
     the previous pooled ones (``'previous'``), with the motor field columns."""
-    from mirror_analysis.classify import classify_pooled, classify_units, motor_receptive_fields
+    from mirror_analysis.probing.classify import (
+        classify_pooled,
+        classify_units,
+        motor_receptive_fields,
+    )
 
     cfg = probe_config(subject)
 
@@ -195,7 +199,7 @@ def unit_classes(subject: Subject) -> pd.DataFrame:
 
 def class_units(subject: Subject, cls: str) -> np.ndarray:
     """Flat indices of the subject's HM units of class ``cls`` (the field's definitions)."""
-    from mirror_analysis.classify import CLASSES
+    from mirror_analysis.probing.classify import CLASSES
 
     if cls not in CLASSES:
         raise ValueError(f"unknown unit class {cls!r}; expected one of {CLASSES}")

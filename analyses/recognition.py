@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import pandas as pd
 
-from mirror_analysis.experiments import (
+from mirror_analysis.plots import plot_confusion
+from mirror_analysis.reproduction.experiments import (
     accuracy_by_step,
     confusion,
     confusion_wide,
     recognition_accuracy,
     recognition_steps,
 )
-from mirror_analysis.plots import plot_confusion
 
 from .common import Subject, cached_frame
 from .entry import entry_points

@@ -2,7 +2,7 @@
 
 Each probing section computes one value per seed for each of its entries here (the
 ``claim_values_<section>`` finding: long-form ``claim, seed, value``); the claims section
-tests them all with :func:`mirror_analysis.claims.evaluate`: one sign-flip test over seeds
+tests them all with :func:`mirror_analysis.stats.claims.evaluate`: one sign-flip test over seeds
 per row (equivalence tests for "no effect" claims), Holm-corrected within each kind. The
 kinds (DESIGN.md section 8): a *claim* the paper makes about its model; a *consistency
 check* that follows from the architecture (reported, not counted); an *analogy* whose
@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis._validation import check_table
-from mirror_analysis.claims import VALUE_COLUMNS, Claim, check_registry, check_values
+from mirror_analysis.stats.claims import VALUE_COLUMNS, Claim, check_registry, check_values
 
 RATE = (0.0, 1.0)
 #: Equivalence margin of the "no motor action" claims: an action-change rate (over the

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.modelfile import atomic_write_bytes
+from mirror_analysis.model.modelfile import atomic_write_bytes
 from mirror_analysis.plots import save_figure
 
 

@@ -14,11 +14,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.claims import interval
-from mirror_analysis.encoding import WORDS
-from mirror_analysis.experiments import format_table1, table1_counts, table1_protocol
+from mirror_analysis.model.encoding import WORDS
 from mirror_analysis.plots.table1 import plot_table1_summary
-from mirror_analysis.statistics import SUMMARY_COLUMNS, summarise
+from mirror_analysis.reproduction.experiments import format_table1, table1_counts, table1_protocol
+from mirror_analysis.stats.claims import interval
+from mirror_analysis.stats.summary import SUMMARY_COLUMNS, summarise
 from sim_bullet.placements import COLUMNS, PLACEMENTS, place
 
 from .common import Subject, cached_frame
@@ -42,9 +42,9 @@ def summarise_over_seeds(
 
     One value per seed and group (the mean of a seed's rows; NaN values are dropped, a
     group without any value gets NaN). Unbounded quantities get the Student-t interval of
-    :func:`mirror_analysis.statistics.summarise`; a quantity in a bounded range (a rate,
+    :func:`mirror_analysis.stats.summary.summarise`; a quantity in a bounded range (a rate,
     share or fraction: ``bounds=(0, 1)``; Table 1's errors per 1000 steps: ``(0, 1000)``)
-    the Student-t interval on the logit scale of :func:`mirror_analysis.claims.interval`,
+    the Student-t interval on the logit scale of :func:`mirror_analysis.stats.claims.interval`,
     which stays inside the range. Every section that reports the same quantity uses this
     function with the same bounds, so the numbers agree across the report.
 

@@ -18,14 +18,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.encoding import WORDS
-from mirror_analysis.experiments import (
+from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.plots.table1 import plot_table1_readings
+from mirror_analysis.reproduction.experiments import (
     PAPER_TABLE1,
     mean_worst_unit,
     table1_counts,
     table1_protocol,
 )
-from mirror_analysis.plots.table1 import plot_table1_readings
 from sim_bullet.placements import PLACEMENTS
 
 from . import table1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.statistics import summarise
+from mirror_analysis.stats.summary import summarise
 
 from .common import Subject, cached_frame
 from .entry import entry_points

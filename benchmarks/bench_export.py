@@ -4,7 +4,7 @@ Loads seed 0 of a reproduction cache (``mirror-analysis reproduce`` fills it; th
 trials and unit classes come from ``mirror-analysis probe`` or are computed here), builds
 the blocks ``mirror-analysis export`` writes (the intact network in all six conditions, a
 stimulated and a lesioned one in observation and execution) and times
-:func:`mirror_analysis.nwb.write_nwb` without and with the Poisson spike readout. The plain
+:func:`mirror_analysis.probing.nwb.write_nwb` without and with the Poisson spike readout. The plain
 reference, in the same run, writes the same arrays with h5py alone (one gzip-4 + shuffle
 dataset per block and probe, no NWB structure): the floor of compressing these bytes.
 
@@ -57,7 +57,7 @@ def main() -> None:
     from analyses.common import Subject, reproduce_config
     from analyses.export import blocks, step_seconds
     from analyses.probing import unit_classes
-    from mirror_analysis.nwb import read_nwb, write_nwb
+    from mirror_analysis.probing.nwb import read_nwb, write_nwb
 
     subject = Subject(reproduce_config("paper"), 0, args.cache_dir, progress=False)
     t0 = time.perf_counter()

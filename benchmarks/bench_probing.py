@@ -2,7 +2,8 @@
 
 A paper-scale hierarchy (32 x 32 HM, 24 x 24 SOM) is recorded over demonstration steps in
 every condition (observation, execution, vision only, language only, null) with
-:func:`mirror_analysis.probes.record`, which passes the whole batch of trial steps through the
+:func:`mirror_analysis.probing.probes.record`, which passes the whole batch of trial steps through
+the
 network at once; the plain reference, in the same run, records the same steps one at a
 time through ``recognise``/``perform`` (what a user would write with a loop). A unit-step is
 one unit's value at one trial step in one condition. Also reports the memory of the issue's
@@ -24,7 +25,12 @@ from pathlib import Path
 import numpy as np
 
 from mirror_analysis import MirrorNetwork, preset
-from mirror_analysis.probes import CONDITIONS, RECOGNITION_CONDITIONS, condition_inputs, record
+from mirror_analysis.probing.probes import (
+    CONDITIONS,
+    RECOGNITION_CONDITIONS,
+    condition_inputs,
+    record,
+)
 from mirror_analysis.synthetic import toy_demonstrations
 
 

@@ -25,10 +25,10 @@ import numba
 import numpy as np
 
 from mirror_analysis import MirrorNetwork, preset
-from mirror_analysis.config import HMConfig, SOMConfig
-from mirror_analysis.hm import HMArea
-from mirror_analysis.onestep import OneStepHM
-from mirror_analysis.som import SigmaSchedule, SOMArea
+from mirror_analysis.model.config import HMConfig, SOMConfig
+from mirror_analysis.model.hm import HMArea
+from mirror_analysis.model.som import SigmaSchedule, SOMArea
+from mirror_analysis.reproduction.onestep import OneStepHM
 from mirror_analysis.synthetic import toy_demonstrations
 
 

@@ -42,13 +42,17 @@ import pynapple as nap
 import mirror_analysis as ma
 import sim_bullet
 from analyses.probing import select_trials
-from mirror_analysis import views
-from mirror_analysis.classify import class_proportions, classify_units, motor_receptive_fields
-from mirror_analysis.config import HMConfig, SOMConfig, TrainingConfig
-from mirror_analysis.nwb import STEP_SECONDS
-from mirror_analysis.perturb import Perturbation, Perturbed
+from mirror_analysis.model.config import HMConfig, SOMConfig, TrainingConfig
+from mirror_analysis.model.perturb import Perturbation, Perturbed
 from mirror_analysis.plots.views import plot_time_courses, plot_tuning_curves
-from mirror_analysis.probes import CONDITIONS, Recording, condition_inputs, record
+from mirror_analysis.probing import views
+from mirror_analysis.probing.classify import (
+    class_proportions,
+    classify_units,
+    motor_receptive_fields,
+)
+from mirror_analysis.probing.nwb import STEP_SECONDS
+from mirror_analysis.probing.probes import CONDITIONS, Recording, condition_inputs, record
 
 workdir = tempfile.TemporaryDirectory(prefix="mirror-analysis-tutorial-")
 out = Path(workdir.name)
@@ -206,7 +210,7 @@ nwb.close()
 # It is applied at both performance steps: step 1 (`HM.r1`, which can act only through the
 # SOM winner, the loop) and step 2 (`HM.r2`, the direct path to the motor output), as a
 # tonic electrode would. The weights are never changed. We count the execution steps whose
-# produced action changes. `mirror_analysis.stimulation` builds the same perturbations
+# produced action changes. `mirror_analysis.probing.stimulation` builds the same perturbations
 # (`stimulation("HM.both", units, 1.0)`) and measures dose-response curves.
 
 # %%

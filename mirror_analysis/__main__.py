@@ -1,5 +1,5 @@
 """``python -m mirror_analysis``: the same as the ``mirror-analysis`` command."""
 
-from .cli import main
+from mirror_analysis.cli import main
 
 raise SystemExit(main())

@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
-from typing import Any
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 import pandas as pd
-
-from .modelfile import ModelFileError
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -32,54 +29,6 @@ def check_fitted(model: object) -> None:
             f"This {type(model).__name__} is not fitted yet; call fit() or load a trained "
             "model first"
         )
-
-
-def check_model_metadata(
-    meta: Mapping[str, Any], source: object, counters: Sequence[str] = ()
-) -> tuple[dict[str, Any], bool, dict[str, int]]:
-    """The configuration, fitted flag and sample counters of a model file's metadata.
-
-    Parameters
-    ----------
-    meta
-        The metadata of :func:`mirror_analysis.modelfile.read_model_file`.
-    source
-        The file, named in the error messages.
-    counters
-        Keys of sample counters (absent: 0).
-
-    Returns
-    -------
-    (config, is_fitted, counts)
-        ``config`` a dict, ``is_fitted`` a bool (absent: ``False``), ``counts`` the
-        non-negative integer of each of ``counters``.
-
-    Raises
-    ------
-    ModelFileError
-        If a value has the wrong type, naming the key, the value and what was expected.
-    """
-    if "config" not in meta:
-        raise ModelFileError(f"{source} lacks the metadata 'config'")
-    config = meta["config"]
-    if not isinstance(config, dict):
-        raise ModelFileError(
-            f"{source}: metadata 'config' is {config!r:.80}; expected a JSON object"
-        )
-    fitted = meta.get("is_fitted", False)
-    if not isinstance(fitted, bool):
-        raise ModelFileError(
-            f"{source}: metadata 'is_fitted' is {fitted!r:.80}; expected true or false"
-        )
-    counts = {}
-    for key in counters:
-        value = meta.get(key, 0)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ModelFileError(
-                f"{source}: metadata {key!r} is {value!r:.80}; expected a non-negative integer"
-            )
-        counts[key] = value
-    return config, fitted, counts
 
 
 def as_float_array(

@@ -10,8 +10,8 @@ from __future__ import annotations
 import importlib
 import sys
 
-from . import __version__
-from ._signals import sigterm_as_interrupt
+from mirror_analysis._signals import sigterm_as_interrupt
+from mirror_analysis._version import __version__
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("analyses.reproduce", "the main job: train the hierarchy and report its tests"),

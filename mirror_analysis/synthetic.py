@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .encoding import WORDS
+from mirror_analysis.model.encoding import WORDS
 
 
 def toy_action(behaviour: str, x: float, y: float, phi: float) -> str:

@@ -29,7 +29,7 @@ def _isolated_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
 def tiny_network_config():
     """A 12 x 12 HM / 10 x 10 SOM hierarchy trained on 8,000 examples per layer."""
     from mirror_analysis import NetworkConfig, TrainingConfig
-    from mirror_analysis.config import HMConfig, SOMConfig
+    from mirror_analysis.model.config import HMConfig, SOMConfig
 
     return NetworkConfig(
         hm=HMConfig(n_rows=12, n_cols=12),
@@ -43,7 +43,7 @@ def tiny_reproduce_config(seeds: int = 1):
     steps, 30 Table 1 steps per behaviour."""
     from analyses.common import ReproduceConfig
     from mirror_analysis import NetworkConfig, TrainingConfig
-    from mirror_analysis.config import HMConfig, SOMConfig
+    from mirror_analysis.model.config import HMConfig, SOMConfig
 
     net = NetworkConfig(
         hm=HMConfig(n_rows=10, n_cols=10),

@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from analyses.registry import REGISTRY, registry, section_values
-from mirror_analysis.claims import (
+from mirror_analysis.stats.claims import (
     Claim,
     equivalence_test,
     evaluate,

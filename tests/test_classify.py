@@ -9,10 +9,10 @@ from conftest import tiny_network_config, toy_pair
 from scipy import stats
 
 from mirror_analysis import MirrorNetwork
-from mirror_analysis import classify as C
-from mirror_analysis.encoding import ACTIONS, WORDS, encode_word
-from mirror_analysis.probes import Recording, record
-from mirror_analysis.statistics import benjamini_hochberg, odds_ratio
+from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_word
+from mirror_analysis.probing import classify as C
+from mirror_analysis.probing.probes import Recording, record
+from mirror_analysis.stats.summary import benjamini_hochberg, odds_ratio
 
 F0 = 1.0 / 65.0
 MIRROR = np.arange(0, 30)

@@ -46,8 +46,8 @@ def test_no_mirror_analysis_module_imports_pybullet():
         "for m in pkgutil.walk_packages(mirror_analysis.__path__, 'mirror_analysis.'):\n"
         "    if m.name != 'mirror_analysis.__main__':\n"
         "        importlib.import_module(m.name)\n"
-        "print('mirror_analysis.cli' in sys.modules, 'mirror_analysis.stimulation' in sys.modules,"
-        " 'pybullet' in sys.modules)"
+        "print('mirror_analysis.cli' in sys.modules,"
+        " 'mirror_analysis.probing.stimulation' in sys.modules, 'pybullet' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

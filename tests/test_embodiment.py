@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-import mirror_analysis.encoding as enc
+import mirror_analysis.model.encoding as enc
 import sim_bullet
 from mirror_analysis import MirrorNetwork, NetworkConfig, TrainingConfig
-from mirror_analysis.config import HMConfig, SOMConfig
 from mirror_analysis.embodiment import Embodiment, StateLike
+from mirror_analysis.model.config import HMConfig, SOMConfig
 from mirror_analysis.synthetic import toy_demonstrations
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mirror_analysis import encoding as enc
-from mirror_analysis.config import CodeConfig
-from mirror_analysis.layout import InputLayout
+from mirror_analysis.model import encoding as enc
+from mirror_analysis.model.config import CodeConfig
+from mirror_analysis.model.layout import InputLayout
 
 
 def test_population_code_is_a_gaussian_hill_at_the_value():

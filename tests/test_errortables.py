@@ -14,8 +14,9 @@ import pytest
 from conftest import hand_table1_steps
 from matplotlib.figure import Figure
 
-from mirror_analysis.encoding import ACTIONS, WORDS
-from mirror_analysis.experiments import (
+from mirror_analysis.model.encoding import ACTIONS, WORDS
+from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
+from mirror_analysis.reproduction.experiments import (
     action_confusion,
     confusion,
     recognition_error_tables,
@@ -23,8 +24,7 @@ from mirror_analysis.experiments import (
     table1_error_tables,
     worst_unit_agreement,
 )
-from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
-from mirror_analysis.statistics import summarise
+from mirror_analysis.stats.summary import summarise
 
 HAND = hand_table1_steps()
 
@@ -287,8 +287,8 @@ def test_probe_errors_section_tables_and_claim_values(tmp_path):
     from analyses import probe_errors, registry
     from analyses.report import Report
     from mirror_analysis import MirrorNetwork
-    from mirror_analysis import lesions as L
-    from mirror_analysis.experiments import PAPER_TABLE1, states_from_demonstrations
+    from mirror_analysis.probing import lesions as L
+    from mirror_analysis.reproduction.experiments import PAPER_TABLE1, states_from_demonstrations
 
     train, test = toy_pair(7, 300)
     states = states_from_demonstrations(test, 60, np.random.default_rng(0))

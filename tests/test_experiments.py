@@ -10,8 +10,8 @@ import pytest
 from conftest import hand_table1_steps, table1_steps, tiny_network_config, toy_pair
 
 from mirror_analysis import MirrorNetwork
-from mirror_analysis.encoding import ACTIONS, WORDS, encode_vision
-from mirror_analysis.experiments import (
+from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_vision
+from mirror_analysis.reproduction.experiments import (
     PAPER_TABLE1,
     accuracy_by_step,
     activation_frames,

@@ -12,18 +12,18 @@ import pytest
 from conftest import tiny_network_config, toy_pair
 
 from mirror_analysis import MirrorNetwork
-from mirror_analysis.classify import classify_units, motor_receptive_fields
-from mirror_analysis.export import MissingExtraError, RecordingFileError, require
-from mirror_analysis.nwb import (
+from mirror_analysis.model.perturb import Perturbation, Perturbed, lesion
+from mirror_analysis.probing.classify import classify_units, motor_receptive_fields
+from mirror_analysis.probing.export import MissingExtraError, RecordingFileError, require
+from mirror_analysis.probing.nwb import (
     SPIKE_RESOLUTION,
     poisson_spikes,
     read_nwb,
     read_units,
     write_nwb,
 )
-from mirror_analysis.perturb import Perturbation, Perturbed, lesion
-from mirror_analysis.probes import CONDITIONS, Recording, record
-from mirror_analysis.views import tuning_curves
+from mirror_analysis.probing.probes import CONDITIONS, Recording, record
+from mirror_analysis.probing.views import tuning_curves
 
 STEP = 0.16
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mirror_analysis.config import HMConfig
-from mirror_analysis.hm import HMArea, sleep_blob_points, sleep_code_indices
+from mirror_analysis.model.config import HMConfig
+from mirror_analysis.model.hm import HMArea, sleep_blob_points, sleep_code_indices
 
 
 def small_hm(seed: int = 3, **changes) -> HMArea:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mirror_analysis.config import HMConfig, SOMConfig
-from mirror_analysis.hm import HMArea
-from mirror_analysis.som import SigmaSchedule, SOMArea
+from mirror_analysis.model.config import HMConfig, SOMConfig
+from mirror_analysis.model.hm import HMArea
+from mirror_analysis.model.som import SigmaSchedule, SOMArea
 
 TOL = {"float64": {"rtol": 1e-9, "atol": 1e-12}, "float32": {"rtol": 2e-4, "atol": 2e-6}}
 

@@ -16,16 +16,16 @@ from conftest import tiny_network_config, toy_pair
 from matplotlib.figure import Figure
 
 from mirror_analysis import MirrorNetwork
-from mirror_analysis import lesions as L
-from mirror_analysis.classify import motor_receptive_fields
-from mirror_analysis.encoding import ACTIONS, WORDS
-from mirror_analysis.experiments import states_from_demonstrations
+from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.lesions import (
     plot_ablation_curves,
     plot_class_lesions,
     plot_dissociation,
     plot_field_lesions,
 )
+from mirror_analysis.probing import lesions as L
+from mirror_analysis.probing.classify import motor_receptive_fields
+from mirror_analysis.reproduction.experiments import states_from_demonstrations
 
 
 @pytest.fixture(scope="module")

@@ -7,15 +7,15 @@ import pandas as pd
 import pytest
 
 from mirror_analysis import MirrorNetwork, NetworkConfig, TrainingConfig, preset
-from mirror_analysis.config import HMConfig, SOMConfig
-from mirror_analysis.encoding import encode_vision, encode_word
-from mirror_analysis.modelfile import (
+from mirror_analysis.model.config import HMConfig, SOMConfig
+from mirror_analysis.model.encoding import encode_vision, encode_word
+from mirror_analysis.model.modelfile import (
     SCHEMA_VERSION,
     ModelFileError,
     read_model_file,
     write_model_file,
 )
-from mirror_analysis.network import TrainingCodes
+from mirror_analysis.model.network import TrainingCodes
 from mirror_analysis.synthetic import toy_demonstrations
 
 

@@ -10,15 +10,15 @@ import pytest
 from conftest import tiny_network_config, toy_pair
 
 from mirror_analysis import MirrorNetwork, NetworkConfig
-from mirror_analysis.encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
-from mirror_analysis.experiments import (
+from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
+from mirror_analysis.model.modelfile import ModelFileError
+from mirror_analysis.reproduction.experiments import (
     recognition_steps,
     states_from_demonstrations,
     table1_counts,
     table1_protocol,
 )
-from mirror_analysis.modelfile import ModelFileError
-from mirror_analysis.onestep import (
+from mirror_analysis.reproduction.onestep import (
     OneStepHM,
     OneStepSOM,
     language_bias,

@@ -7,8 +7,8 @@ import pytest
 from conftest import tiny_network_config, toy_pair
 
 from mirror_analysis import ACTIONS, MirrorNetwork
-from mirror_analysis.encoding import encode_motor, encode_vision
-from mirror_analysis.perturb import SITES, Perturbation, lesion
+from mirror_analysis.model.encoding import encode_motor, encode_vision
+from mirror_analysis.model.perturb import SITES, Perturbation, lesion
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +120,7 @@ def test_units_out_of_range_and_foreign_objects_are_refused(trained):
 
 
 def test_perturbed_model_answers_like_the_network_with_its_perturbations(trained):
-    from mirror_analysis.perturb import Perturbed
+    from mirror_analysis.model.perturb import Perturbed
 
     net, vision, motor, words = trained
     pert = lesion(np.arange(0, 144, 3))

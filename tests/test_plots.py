@@ -13,7 +13,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from mirror_analysis import MirrorNetwork, NetworkConfig
-from mirror_analysis.config import HMConfig, SOMConfig
+from mirror_analysis.model.config import HMConfig, SOMConfig
 from mirror_analysis.plots import (
     motor_fields,
     plot_activation_sequence,

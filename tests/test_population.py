@@ -13,9 +13,9 @@ from conftest import tiny_network_config, toy_pair
 from matplotlib.figure import Figure
 
 from mirror_analysis import MirrorNetwork
-from mirror_analysis.encoding import ACTIONS, WORDS
+from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot_rdms
-from mirror_analysis.population import (
+from mirror_analysis.probing.population import (
     alignment_index,
     condition_rdms,
     cross_decoding,
@@ -25,7 +25,7 @@ from mirror_analysis.population import (
     subspace_alignment,
     vision_codes,
 )
-from mirror_analysis.probes import Recording, record
+from mirror_analysis.probing.probes import Recording, record
 
 N_UNITS = 30
 

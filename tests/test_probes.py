@@ -8,8 +8,8 @@ import pytest
 from conftest import tiny_network_config, toy_pair
 
 from mirror_analysis import MirrorNetwork
-from mirror_analysis.encoding import encode_motor, encode_vision
-from mirror_analysis.probes import CONDITIONS, FRAME_COLUMNS, Probe, record
+from mirror_analysis.model.encoding import encode_motor, encode_vision
+from mirror_analysis.probing.probes import CONDITIONS, FRAME_COLUMNS, Probe, record
 
 
 @pytest.fixture(scope="module")

@@ -26,7 +26,7 @@ import sim_bullet.demonstrations as demonstrations
 from analyses import common, pipeline, table1
 from analyses.common import Entry, ReproduceConfig, Subject, cached_frame, cached_model
 from mirror_analysis import MirrorNetwork, NetworkConfig
-from mirror_analysis.modelfile import write_model_file
+from mirror_analysis.model.modelfile import write_model_file
 from sim_bullet._cache import read_entry, sidecar_path, write_entry
 
 REPO = Path(__file__).resolve().parents[1]

@@ -24,10 +24,10 @@ from conftest import tiny_network_config
 import sim_bullet
 from mirror_analysis import MirrorNetwork, NotFittedError
 from mirror_analysis.cli import main
-from mirror_analysis.encoding import encode_vision
-from mirror_analysis.modelfile import ModelFileError, read_model_file, write_model_file
-from mirror_analysis.onestep import OneStepHM, OneStepSOM
-from mirror_analysis.perturb import Perturbed
+from mirror_analysis.model.encoding import encode_vision
+from mirror_analysis.model.modelfile import ModelFileError, read_model_file, write_model_file
+from mirror_analysis.model.perturb import Perturbed
+from mirror_analysis.reproduction.onestep import OneStepHM, OneStepSOM
 from mirror_analysis.synthetic import toy_demonstrations
 
 

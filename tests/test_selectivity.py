@@ -14,10 +14,10 @@ from matplotlib.figure import Figure
 from scipy import stats
 
 from mirror_analysis import MirrorNetwork
-from mirror_analysis.encoding import ACTIONS, WORDS
+from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.maps import plot_eta_map, plot_preference_map
-from mirror_analysis.probes import Recording, record
-from mirror_analysis.selectivity import (
+from mirror_analysis.probing.probes import Recording, record
+from mirror_analysis.probing.selectivity import (
     action_topography,
     anova_by_label,
     behaviour_purity_test,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mirror_analysis.config import SOMConfig
-from mirror_analysis.som import SigmaSchedule, SOMArea
+from mirror_analysis.model.config import SOMConfig
+from mirror_analysis.model.som import SigmaSchedule, SOMArea
 
 
 def test_units_sit_on_the_grid_row_major():

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from mirror_analysis.statistics import mean_ci, summarise
+from mirror_analysis.stats.summary import mean_ci, summarise
 
 
 def test_mean_ci_matches_the_t_interval_by_hand():

@@ -14,10 +14,9 @@ import pytest
 from conftest import tiny_network_config, toy_pair
 
 from mirror_analysis import ACTIONS, MirrorNetwork, NetworkConfig
-from mirror_analysis.claims import evaluate
-from mirror_analysis.config import HMConfig, SOMConfig
-from mirror_analysis.encoding import WORDS, encode_vision
-from mirror_analysis.stimulation import (
+from mirror_analysis.model.config import HMConfig, SOMConfig
+from mirror_analysis.model.encoding import WORDS, encode_vision
+from mirror_analysis.probing.stimulation import (
     STIM_MODES,
     STIM_SITES,
     action_criterion,
@@ -42,6 +41,7 @@ from mirror_analysis.stimulation import (
     switch_margin,
     target_action,
 )
+from mirror_analysis.stats.claims import evaluate
 
 DOSES = (0.0, 0.5, 1.0, 3.0, 10.0)
 

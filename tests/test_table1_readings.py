@@ -11,7 +11,7 @@ import pytest
 from conftest import tiny_network_config, tiny_reproduce_config
 
 from mirror_analysis import MirrorNetwork, NotFittedError
-from mirror_analysis.config import SOMConfig, TrainingConfig, validate_knots
+from mirror_analysis.model.config import SOMConfig, TrainingConfig, validate_knots
 from mirror_analysis.synthetic import toy_demonstrations
 from sim_bullet.geometry import DEFAULT_GEOMETRY, is_free, vision_frame
 from sim_bullet.placements import COLUMNS, PLACED, PLACEMENTS, place
@@ -118,7 +118,7 @@ def test_readings_list_the_demonstration_reading_first():
 # -- the SOM schedule ---------------------------------------------------------------------
 def test_the_literal_knots_validate_and_jump_back_to_1():
     from analyses.common import LITERAL_SIGMA_KNOTS
-    from mirror_analysis.som import SigmaSchedule
+    from mirror_analysis.model.som import SigmaSchedule
 
     assert validate_knots(LITERAL_SIGMA_KNOTS) == LITERAL_SIGMA_KNOTS
     assert SOMConfig(sigma_knots=LITERAL_SIGMA_KNOTS).sigma_knots == LITERAL_SIGMA_KNOTS

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from mirror_analysis.modelfile import atomic_write_bytes
+from mirror_analysis.model.modelfile import atomic_write_bytes
 from sim_bullet._cache import atomic_write
 
 

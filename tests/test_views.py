@@ -1,4 +1,4 @@
-"""Time-resolved views (mirror_analysis.views): ground truth on hand-built recordings."""
+"""Time-resolved views (mirror_analysis.probing.views): ground truth on hand-built recordings."""
 
 from __future__ import annotations
 
@@ -11,8 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mirror_analysis import views as V
-from mirror_analysis.encoding import ACTIONS
+from mirror_analysis.model.encoding import ACTIONS
 from mirror_analysis.plots import (
     plot_observation_execution,
     plot_raster,
@@ -20,7 +19,8 @@ from mirror_analysis.plots import (
     plot_trajectories,
     plot_tuning_curves,
 )
-from mirror_analysis.probes import Recording
+from mirror_analysis.probing import views as V
+from mirror_analysis.probing.probes import Recording
 
 F0 = 1.0 / 65.0
 #: (episode id, behaviour, length, step at which the teacher turns 'left' or None)

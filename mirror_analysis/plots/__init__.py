@@ -10,14 +10,19 @@ long-form table as ``data=`` (seaborn style) and live in one module per analysis
 
 from __future__ import annotations
 
-from .lesions import (
+from mirror_analysis.plots.lesions import (
     plot_ablation_curves,
     plot_action_confusion,
     plot_class_lesions,
     plot_recognition_errors,
 )
-from .maps import ACTION_COLOURS, BEHAVIOUR_COLOURS, plot_eta_map, plot_preference_map
-from .paper import (
+from mirror_analysis.plots.maps import (
+    ACTION_COLOURS,
+    BEHAVIOUR_COLOURS,
+    plot_eta_map,
+    plot_preference_map,
+)
+from mirror_analysis.plots.paper import (
     CMAP,
     motor_fields,
     plot_activation_sequence,
@@ -30,22 +35,22 @@ from .paper import (
     save_figure,
     sheet,
 )
-from .population import plot_alignment, plot_decoding, plot_rdms
-from .stimulation import (
+from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot_rdms
+from mirror_analysis.plots.stimulation import (
     plot_closed_loop_paths,
     plot_direct_vs_loop,
     plot_dose_response,
     plot_survey_maps,
     plot_switch_curves,
 )
-from .units import (
+from mirror_analysis.plots.units import (
     CLASS_COLOURS,
     plot_class_map,
     plot_class_proportions,
     plot_congruence,
     plot_overlap,
 )
-from .views import (
+from mirror_analysis.plots.views import (
     plot_observation_execution,
     plot_raster,
     plot_time_courses,

@@ -20,12 +20,18 @@ import pandas as pd
 import seaborn as sns
 from matplotlib.figure import Figure
 
-from .._validation import as_float_array, check_table
-from ..config import CodeConfig
-from ..encoding import ACTIONS, WORDS, encode_motor, encode_vision, word_patterns
-from ..experiments import PAPER_TABLE1
-from ..layout import N_PHONEME_FEATURES, N_PHONEME_ROWS
-from ..statistics import summarise
+from mirror_analysis._validation import as_float_array, check_table
+from mirror_analysis.model.config import CodeConfig
+from mirror_analysis.model.encoding import (
+    ACTIONS,
+    WORDS,
+    encode_motor,
+    encode_vision,
+    word_patterns,
+)
+from mirror_analysis.model.layout import N_PHONEME_FEATURES, N_PHONEME_ROWS
+from mirror_analysis.reproduction.experiments import PAPER_TABLE1
+from mirror_analysis.stats.summary import summarise
 
 CMAP = "Greys"
 
@@ -212,7 +218,8 @@ def plot_table1(
     """Table 1 across seeds: mean errors per behaviour, 95 % t interval, paper as markers.
 
     ``data`` is long form with ``behaviour`` and ``value`` (one row per seed, e.g.
-    :func:`~mirror_analysis.experiments.table1_counts` with ``by=['seed']``). If it has a
+    :func:`~mirror_analysis.reproduction.experiments.table1_counts` with ``by=['seed']``). If it
+    has a
     ``steps`` column and ``per_steps`` is set, errors are rescaled to that many steps,
     the paper's unit. Single-seed behaviours get no error bar.
     """

@@ -1,6 +1,6 @@
 """Figures of the population analyses: decoding with chance, RDMs, subspace alignment.
 
-Each function takes the long-form table of :mod:`mirror_analysis.population` as ``data``
+Each function takes the long-form table of :mod:`mirror_analysis.probing.population` as ``data``
 (any number of seeds; means over seeds are drawn, seeds as dots) and returns a
 :class:`matplotlib.figure.Figure` without showing it.
 """
@@ -13,8 +13,8 @@ import pandas as pd
 import seaborn as sns
 from matplotlib.figure import Figure
 
-from .._validation import check_table
-from ..encoding import ACTIONS, WORDS
+from mirror_analysis._validation import check_table
+from mirror_analysis.model.encoding import ACTIONS, WORDS
 
 
 def _order(values: pd.Series) -> list:
@@ -86,7 +86,7 @@ def plot_rdms(
 ) -> Figure:
     """RDM heatmaps (mean over seeds) of the (behaviour, action) cells, one per condition.
 
-    ``data`` is :func:`~mirror_analysis.population.condition_rdms` output; with a
+    ``data`` is :func:`~mirror_analysis.probing.population.condition_rdms` output; with a
     ``pattern`` column, one panel per condition's response RDM, then (``vision`` naming a
     condition) the vision-code RDM of that condition's cells, the model RDM the partial RSA
     controls for (``vision=None``: no such panel).

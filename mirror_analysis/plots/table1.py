@@ -2,7 +2,7 @@
 
 The interval of an error count is Student-t over seeds; with ``bounds`` (e.g. ``(0,
 steps)``: an error count is a rate of its steps) it is taken on the logit scale of that
-range and cannot leave it (:func:`mirror_analysis.claims.interval`).
+range and cannot leave it (:func:`mirror_analysis.stats.claims.interval`).
 """
 
 from __future__ import annotations
@@ -15,11 +15,11 @@ import pandas as pd
 import seaborn as sns
 from matplotlib.figure import Figure
 
-from .._validation import check_table
-from ..claims import interval
-from ..encoding import WORDS
-from ..experiments import PAPER_TABLE1
-from ..statistics import summarise
+from mirror_analysis._validation import check_table
+from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.reproduction.experiments import PAPER_TABLE1
+from mirror_analysis.stats.claims import interval
+from mirror_analysis.stats.summary import summarise
 
 
 def _bounded_summary(
@@ -88,7 +88,8 @@ def plot_table1_readings(
     the paper's figures as markers.
 
     ``data`` is long form with ``behaviour``, ``hue`` and ``value``, one row per seed (e.g.
-    :func:`~mirror_analysis.experiments.table1_counts` with ``by=['reading', 'seed']``). If
+    :func:`~mirror_analysis.reproduction.experiments.table1_counts` with
+    ``by=['reading', 'seed']``). If
     it has a ``steps`` column and ``per_steps`` is set, errors are rescaled to that many
     steps (the paper's unit). ``order`` fixes the order of the ``hue`` levels (default: as
     they first appear). Single-seed groups get no error bar.

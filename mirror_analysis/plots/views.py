@@ -1,9 +1,9 @@
-"""Figures of the time-resolved views (:mod:`mirror_analysis.views`).
+"""Figures of the time-resolved views (:mod:`mirror_analysis.probing.views`).
 
 Each function takes the long-form table of its view as ``data`` (any number of seeds),
 returns a :class:`matplotlib.figure.Figure` and never shows it. With several seeds, lines
 are means over seeds and bands their 95 % Student-t intervals (seeds are the subjects;
-:func:`mirror_analysis.statistics.summarise` of each seed's mean). Time courses and tuning
+:func:`mirror_analysis.stats.summary.summarise` of each seed's mean). Time courses and tuning
 curves also take a summary over seeds (columns ``mean, ci_low, ci_high`` in place of
 ``value``, e.g. the report's ``analyses.table1.summarise_over_seeds``), drawn as given.
 Views that live in one seed's own space (rasters, PCA trajectories) draw one seed. The
@@ -22,16 +22,16 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from mpl_toolkits.axes_grid1 import make_axes_locatable
 
-from .._validation import check_table
-from ..classify import CLASSES
-from ..encoding import WORDS
-from ..statistics import summarise
-from ..views import ALL
-from .maps import ACTION_COLOURS, BEHAVIOUR_COLOURS, _one_seed
-from .paper import CMAP
-from .units import CLASS_COLOURS
+from mirror_analysis._validation import check_table
+from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.plots.maps import ACTION_COLOURS, BEHAVIOUR_COLOURS, _one_seed
+from mirror_analysis.plots.paper import CMAP
+from mirror_analysis.plots.units import CLASS_COLOURS
+from mirror_analysis.probing.classify import CLASSES
+from mirror_analysis.probing.views import ALL
+from mirror_analysis.stats.summary import summarise
 
-#: Colour of the whole population (:data:`mirror_analysis.views.ALL`).
+#: Colour of the whole population (:data:`mirror_analysis.probing.views.ALL`).
 ALL_COLOUR = "0.15"
 #: Line styles of the conditions in trajectories and tuning curves.
 CONDITION_STYLES = {"observation": "-", "execution": "--", "vision_only": ":"}
@@ -84,8 +84,9 @@ def plot_time_courses(
 ) -> Figure:
     """Event-aligned time courses: one panel per (event, population), one line per condition.
 
-    ``data`` is :func:`mirror_analysis.views.time_courses` output; ``behaviour`` chooses the
-    episodes' behaviour (:data:`~mirror_analysis.views.ALL`: every one). Lines are means over
+    ``data`` is :func:`mirror_analysis.probing.views.time_courses` output; ``behaviour`` chooses the
+    episodes' behaviour (:data:`~mirror_analysis.probing.views.ALL`: every one). Lines are means
+    over
     seeds, bands 95 % intervals over seeds; the dotted line marks the event (lag 0).
     """
     need = ["event", "behaviour", "condition", "cls", "lag"]
@@ -133,9 +134,9 @@ def plot_raster(
 ) -> Figure:
     """Unit x step heatmaps of one seed, one panel per condition (strong = dark).
 
-    ``data`` is :func:`mirror_analysis.views.unit_raster` output (rows: units in their
+    ``data`` is :func:`mirror_analysis.probing.views.unit_raster` output (rows: units in their
     ``order``, with a strip of their class and of their preferred label at the left) or
-    :func:`mirror_analysis.views.class_raster` output (rows: class populations). Columns
+    :func:`mirror_analysis.probing.views.class_raster` output (rows: class populations). Columns
     are steps; thin lines separate episodes, labelled with their behaviour.
     """
     frame = _one_seed(check_table(data, ["condition", "order", "t", "episode", "value"]), seed)
@@ -200,7 +201,7 @@ def plot_trajectories(
 ) -> Figure:
     """Mean population trajectories of one seed in its shared PC plane, one panel per area.
 
-    ``data`` is :func:`mirror_analysis.views.population_trajectories` output: one colour
+    ``data`` is :func:`mirror_analysis.probing.views.population_trajectories` output: one colour
     per behaviour, one line style per condition (observation solid, execution dashed); a
     dot marks the onset (step 0), a cross the last step drawn.
     """
@@ -246,7 +247,7 @@ def plot_trajectories(
 def plot_tuning_curves(data: pd.DataFrame, *, hue: str | None = None) -> Figure:
     """Tuning curves: one panel per (condition, feature), one line per ``hue``.
 
-    ``data`` is :func:`mirror_analysis.views.tuning_curves` output (``hue`` default
+    ``data`` is :func:`mirror_analysis.probing.views.tuning_curves` output (``hue`` default
     ``'unit'``) or class means of it (a ``cls`` column; ``hue`` default ``'cls'``), with
     ``centre`` the bin centres. Lines are means over seeds, bands 95 % intervals over seeds.
     """
@@ -297,7 +298,7 @@ def plot_observation_execution(
 ) -> Figure:
     """Each unit's observation response against its execution response, by class.
 
-    ``data`` is :func:`mirror_analysis.views.observation_execution` output; ``x`` and ``y``
+    ``data`` is :func:`mirror_analysis.probing.views.observation_execution` output; ``x`` and ``y``
     name two of its tests. Dots are units (of every seed, or of ``seeds``), coloured by
     class; dashed lines mark zero and the diagonal.
     """

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import check_choice, check_int, check_positive
+from mirror_analysis._validation import check_choice, check_int, check_positive
 
 ENGINES = ("numba", "numpy")
 DTYPES = ("float32", "float64")
@@ -34,7 +34,7 @@ def _check_range(value: tuple[float, float], name: str) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class CodeConfig:
-    """Input codes of paper section 2.4 (``mirror_analysis.encoding``).
+    """Input codes of paper section 2.4 (``mirror_analysis.model.encoding``).
 
     Widths ``sigma_*`` are in units of the array spacing. The ranges are those of the
     nearest-wall vision frame that ``sim_bullet`` guarantees (x up to half the arena depth,

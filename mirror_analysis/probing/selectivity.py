@@ -1,6 +1,6 @@
 """Selectivity maps of the HM area (F5) and the SOM area (F6), and the SOM's bindings.
 
-Per unit and condition of a :class:`~mirror_analysis.probes.Recording`:
+Per unit and condition of a :class:`~mirror_analysis.probing.probes.Recording`:
 
 - :func:`unit_selectivity`: the preferred behaviour (word) and preferred motor unit (action),
   a preference index on baseline-subtracted mean responses, and the eta-squared of a one-way
@@ -18,7 +18,7 @@ Per unit and condition of a :class:`~mirror_analysis.probes.Recording`:
 - :func:`behaviour_purity_test` and :func:`action_topography`: the quantities of the paper's
   statements that SOM units establish different behaviour-specific bindings and that their
   motor fields change gradually along the sheet (Fig. 4b), each against a permutation null
-  (one seed; the test over seeds is the claims registry's, :mod:`mirror_analysis.claims`).
+  (one seed; the test over seeds is the claims registry's, :mod:`mirror_analysis.stats.claims`).
 
 Action labels: in the recognition conditions (observation, vision only) the teacher's action
 of the step (what is seen); in the performance conditions (execution, language only, null)
@@ -33,11 +33,17 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ._threads import single_blas_thread
-from ._validation import as_float_array, check_choice, check_int, check_rng, check_table
-from .encoding import ACTIONS, WORDS, encode_vision, encode_word
-from .network import MirrorNetwork
-from .probes import CONDITIONS, RECOGNITION_CONDITIONS, Recording
+from mirror_analysis._threads import single_blas_thread
+from mirror_analysis._validation import (
+    as_float_array,
+    check_choice,
+    check_int,
+    check_rng,
+    check_table,
+)
+from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_vision, encode_word
+from mirror_analysis.model.network import MirrorNetwork
+from mirror_analysis.probing.probes import CONDITIONS, RECOGNITION_CONDITIONS, Recording
 
 AREAS = ("HM", "SOM")
 LABELS = ("behaviour", "action")

@@ -25,16 +25,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import __version__
-from ._validation import (
+from mirror_analysis._validation import (
     as_batch,
     as_float_array,
     check_fitted,
-    check_model_metadata,
     check_table,
 )
-from .config import CodeConfig, NetworkConfig
-from .encoding import (
+from mirror_analysis._version import __version__
+from mirror_analysis.model.config import CodeConfig, NetworkConfig
+from mirror_analysis.model.encoding import (
     ACTIONS,
     WORDS,
     encode_vision,
@@ -43,11 +42,16 @@ from .encoding import (
     motor_rows,
     word_distances,
 )
-from .hm import HMArea
-from .layout import N_LANGUAGE, N_MOTOR
-from .modelfile import ModelFileError, read_model_file, write_model_file
-from .network import MirrorNetwork, TrainingCodes
-from .som import SOMArea
+from mirror_analysis.model.hm import HMArea
+from mirror_analysis.model.layout import N_LANGUAGE, N_MOTOR
+from mirror_analysis.model.modelfile import (
+    ModelFileError,
+    check_model_metadata,
+    read_model_file,
+    write_model_file,
+)
+from mirror_analysis.model.network import MirrorNetwork, TrainingCodes
+from mirror_analysis.model.som import SOMArea
 
 
 @dataclass(frozen=True)
@@ -156,7 +160,7 @@ class _OneStepBase:
         """``steps -> (inputs, lr scales)`` of :meth:`training_inputs`, encoded on demand.
 
         The data is checked whole first; the codes of each chunk of training steps are
-        made when it is trained on (:class:`~mirror_analysis.network.CodeStream`).
+        made when it is trained on (:class:`~mirror_analysis.model.network.CodeStream`).
         """
         stream = _encoder(self.config).code_stream(data)
         return lambda steps: self.training_inputs(stream(steps))

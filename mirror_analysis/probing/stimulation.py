@@ -4,14 +4,14 @@ The paper (section 4) predicts that "if the visually related mirror neurons alon
 activated, e.g. by electrode stimulation, then neurons downstream would not be directly
 excited and no motor action would take place", and likens the SOM area to F6, which "acts
 as a switch ... but is itself unable to evoke reliable and fast motor responses". This
-module measures what stimulation does to a :class:`~mirror_analysis.network.MirrorNetwork`
+module measures what stimulation does to a :class:`~mirror_analysis.model.network.MirrorNetwork`
 in performance (instruction + vision, no motor input), as an electrode would do it:
 
 - **current** (mode ``'current'``, the default): the dose is injected into the HM units'
   net input, *before* the transfer function ``f``, so their output stays in ``f``'s range
   ``(0, 1)``. At step 1 the net input is ``W_bu [vision, 0]``; at step 2 it is the net
   input that ``f`` maps to the SOM winner's HM weights, ``f^-1(r2)``
-  (:mod:`mirror_analysis.perturb`). A dose is in net-input units: ``f(0) = 1/65``, and a
+  (:mod:`mirror_analysis.model.perturb`). A dose is in net-input units: ``f(0) = 1/65``, and a
   resting unit reaches ``f = 0.5`` at ``log(64) / 2 = 2.08``.
 - **clamp** (mode ``'clamp'``): the units' output is set to a quantile ``q`` in ``[0, 1]``
   of their own activations over a reference context (``q = 1``: each unit's observed
@@ -29,7 +29,7 @@ excites them; the SOM has no transfer function to inject before).
   its unstimulated pass (trial states with their instructions; or the resting network,
   zero vision and zero language, an electrode in a quiet animal).
 - :func:`stimulate`: one pass with ``units`` driven by ``dose``; :func:`stimulation` the
-  equivalent :class:`~mirror_analysis.perturb.Perturbation` list.
+  equivalent :class:`~mirror_analysis.model.perturb.Perturbation` list.
 - :func:`observed_quantile`: each unit's observed activation quantile (the clamp levels).
 - :func:`dose_response`: the measures of :data:`MEASURES` at each dose, long-form; the row of
   dose 0 is the *sham* (the same pass with no current).
@@ -41,7 +41,7 @@ excites them; the SOM has no transfer function to inject before).
 
 Every function takes explicit unit index arrays (never a classifier) and returns pandas
 DataFrames or numbers; the weights are never changed. Tests over seeds live in
-:mod:`mirror_analysis.claims`.
+:mod:`mirror_analysis.stats.claims`.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from ._validation import (
+from mirror_analysis._validation import (
     as_batch,
     as_float_array,
     as_units,
@@ -64,9 +64,9 @@ from ._validation import (
     check_rng,
     check_table,
 )
-from .encoding import ACTIONS, language_rows
-from .network import MirrorNetwork, Performance
-from .perturb import Perturbation
+from mirror_analysis.model.encoding import ACTIONS, language_rows
+from mirror_analysis.model.network import MirrorNetwork, Performance
+from mirror_analysis.model.perturb import Perturbation
 
 #: Where a stimulation can be applied in performance.
 STIM_SITES = ("HM.r1", "SOM.distance", "HM.r2", "HM.both")
@@ -144,7 +144,7 @@ class Context:
     language
         The instruction codes, ``(n, n_language)``.
     base
-        The unstimulated :class:`~mirror_analysis.network.Performance` (batch form).
+        The unstimulated :class:`~mirror_analysis.model.network.Performance` (batch form).
     net_input
         The step-1 HM net input ``W_bu [vision, 0]``, ``(n, n_hidden)`` (``base.hm_r1`` is
         ``f`` of it).
@@ -378,7 +378,7 @@ def stimulation(
     mode: str = "current",
     levels: Mapping[str, np.ndarray] | None = None,
 ) -> list[Perturbation]:
-    """The :class:`~mirror_analysis.perturb.Perturbation` list of one stimulation.
+    """The :class:`~mirror_analysis.model.perturb.Perturbation` list of one stimulation.
 
     ``'SOM.distance'``: ``'add'`` of ``-dose`` (a lowered distance excites). HM sites: one
     perturbation per performance step of the site (:data:`HM_STEPS`), of mode ``'current'``

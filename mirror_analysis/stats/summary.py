@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ._validation import check_table
+from mirror_analysis._validation import check_table
 
 SUMMARY_COLUMNS = ("mean", "ci_low", "ci_high", "sd", "n")
 

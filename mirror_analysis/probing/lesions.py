@@ -1,12 +1,13 @@
 """Lesions of the HM area: ablation curves, double dissociations, per-field lesions.
 
 A lesion silences HM units at every HM site (recognition, performance steps 1 and 2;
-:func:`mirror_analysis.perturb.lesion`); the weights are never changed. Every lesion is
+:func:`mirror_analysis.model.perturb.lesion`); the weights are never changed. Every lesion is
 measured by the two tests of the paper, each in one batched call:
 
-- performance: the Table 1 protocol (:func:`~mirror_analysis.experiments.table1_protocol`)
+- performance: the Table 1 protocol
+(:func:`~mirror_analysis.reproduction.experiments.table1_protocol`)
   on the caller's states, as errors per 1000 steps per behaviour and over all steps;
-- recognition: :func:`~mirror_analysis.experiments.recognition_steps` on the caller's
+- recognition: :func:`~mirror_analysis.reproduction.experiments.recognition_steps` on the caller's
   demonstrations, as the share of steps whose word is recognised correctly.
 
 *Ablation curves* (Morcos, Barrett, Rabinowitz & Botvinick 2018) lesion growing fractions of
@@ -49,7 +50,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._validation import (
+from mirror_analysis._validation import (
     as_float_array,
     as_units,
     check_choice,
@@ -58,9 +59,19 @@ from ._validation import (
     check_table,
     integer_array,
 )
-from .encoding import ACTIONS, WORDS, encode_motor, encode_vision, word_distances
-from .experiments import STATE_COLUMNS, recognition_steps, table1_protocol
-from .perturb import Perturbation, Perturbed, lesion
+from mirror_analysis.model.encoding import (
+    ACTIONS,
+    WORDS,
+    encode_motor,
+    encode_vision,
+    word_distances,
+)
+from mirror_analysis.model.perturb import Perturbation, Perturbed, lesion
+from mirror_analysis.reproduction.experiments import (
+    STATE_COLUMNS,
+    recognition_steps,
+    table1_protocol,
+)
 
 TESTS = ("performance", "recognition")
 #: The score of each test: Table 1 errors per 1000 steps; recognition accuracy.
@@ -264,14 +275,15 @@ def lesion_steps(
     Parameters
     ----------
     net
-        A trained :class:`~mirror_analysis.network.MirrorNetwork`.
+        A trained :class:`~mirror_analysis.model.network.MirrorNetwork`.
     unit_sets
         Lesion name -> HM unit indices (or a boolean mask), e.g. ``{'intact': [],
         'motor': units}``.
     states
         Table 1 states (``behaviour, vision_x, vision_y, vision_phi, teacher_action``).
     demonstrations
-        Steps to recognise (:func:`~mirror_analysis.experiments.recognition_steps` input).
+        Steps to recognise (:func:`~mirror_analysis.reproduction.experiments.recognition_steps`
+        input).
 
     Returns
     -------
@@ -417,8 +429,9 @@ class Scorer:
 
     ``Scorer(net, states, demonstrations)(units)`` is :func:`lesion_scores` (``by=()``) of
     the Table 1 protocol on ``states`` and of recognition of ``demonstrations`` (as
-    :func:`~mirror_analysis.experiments.table1_protocol` and
-    :func:`~mirror_analysis.experiments.recognition_steps` run them) by the network with
+    :func:`~mirror_analysis.reproduction.experiments.table1_protocol` and
+    :func:`~mirror_analysis.reproduction.experiments.recognition_steps` run them) by the network
+    with
     ``units`` silenced (an empty set: the intact network). The input codes of both tests
     are built once, so a lesion costs one batched ``perform`` and one batched
     ``recognise``. Scores measured elsewhere (e.g. from cached steps) can be handed in with
@@ -476,7 +489,7 @@ def ablation_curves(
     Parameters
     ----------
     net
-        A trained :class:`~mirror_analysis.network.MirrorNetwork`.
+        A trained :class:`~mirror_analysis.model.network.MirrorNetwork`.
     orders
         Order name -> one permutation of the HM units ``(n_hidden,)`` or several
         ``(n_repeats, n_hidden)`` (e.g. ``{'random': random_orders(...), 'output-potent':
@@ -1003,10 +1016,11 @@ def field_lesions(
     Parameters
     ----------
     net
-        A trained :class:`~mirror_analysis.network.MirrorNetwork`.
+        A trained :class:`~mirror_analysis.model.network.MirrorNetwork`.
     fields
         Field name (a motor unit of ``ACTIONS``) -> HM units, or the ``(4, n_hidden)`` mask
-        of :func:`mirror_analysis.classify.motor_receptive_fields` (row ``k`` is the field of
+        of :func:`mirror_analysis.probing.classify.motor_receptive_fields` (row ``k`` is the field
+        of
         ``ACTIONS[k]``).
     states
         Table 1 states, as in :func:`lesion_steps`.

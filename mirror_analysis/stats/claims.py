@@ -28,8 +28,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ._validation import check_choice, check_rng, check_table
-from .statistics import _values
+from mirror_analysis._validation import check_choice, check_rng, check_table
+from mirror_analysis.stats.summary import _values
 
 #: What a row of the registry is (DESIGN.md section 8).
 KINDS = ("claim", "consistency check", "analogy")

@@ -31,11 +31,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._validation import check_table
-from .encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
-from .layout import N_PHONEME_FEATURES, N_PHONEME_ROWS
-from .network import MirrorNetwork
-from .perturb import Perturbation, Perturbed
+from mirror_analysis._validation import check_table
+from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
+from mirror_analysis.model.layout import N_PHONEME_FEATURES, N_PHONEME_ROWS
+from mirror_analysis.model.network import MirrorNetwork
+from mirror_analysis.model.perturb import Perturbation, Perturbed
 
 CONDITIONS = ("observation", "execution", "vision_only", "motor_only", "language_only", "null")
 
@@ -178,7 +178,8 @@ class Recording:
 
     The field's formats: :meth:`to_frame` (long-form pandas), :meth:`to_parquet` /
     :meth:`from_parquet`, :meth:`to_xarray`, :meth:`to_nwb` / :meth:`from_nwb` (the last
-    two need the ``[nwb]`` extra; :mod:`mirror_analysis.export`, :mod:`mirror_analysis.nwb`).
+    two need the ``[nwb]`` extra; :mod:`mirror_analysis.probing.export`,
+    :mod:`mirror_analysis.probing.nwb`).
     """
 
     seed: int
@@ -257,8 +258,8 @@ class Recording:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        from .export import recording_metadata
-        from .modelfile import atomic_write_bytes
+        from mirror_analysis.model.modelfile import atomic_write_bytes
+        from mirror_analysis.probing.export import recording_metadata
 
         meta = {PARQUET_KEY: json.dumps(recording_metadata(self)).encode()}
 
@@ -283,27 +284,27 @@ class Recording:
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Recording:
         """The recording :meth:`to_parquet` wrote, exactly (refuses other Parquet files)."""
-        from .export import read_parquet
+        from mirror_analysis.probing.export import read_parquet
 
         return read_parquet(path)
 
     def to_xarray(self, units: pd.DataFrame | None = None) -> Any:
-        """A labelled ``xarray.Dataset`` (see :func:`mirror_analysis.export.to_xarray`)."""
-        from .export import to_xarray
+        """A labelled ``xarray.Dataset`` (see :func:`mirror_analysis.probing.export.to_xarray`)."""
+        from mirror_analysis.probing.export import to_xarray
 
         return to_xarray(self, units=units)
 
     def to_nwb(self, path: str | os.PathLike[str], **options: Any) -> Path:
-        """One NWB 2 file of this recording (see :func:`mirror_analysis.nwb.write_nwb`)."""
-        from .nwb import write_nwb
+        """One NWB 2 file of this recording (see :func:`mirror_analysis.probing.nwb.write_nwb`)."""
+        from mirror_analysis.probing.nwb import write_nwb
 
         return write_nwb([self], path, **options)
 
     @classmethod
     def from_nwb(cls, path: str | os.PathLike[str], block: int = 0) -> Recording:
         """Recording ``block`` of an NWB file written by :meth:`to_nwb` (or
-        :func:`mirror_analysis.nwb.write_nwb`), exactly as it was written."""
-        from .nwb import read_nwb
+        :func:`mirror_analysis.probing.nwb.write_nwb`), exactly as it was written."""
+        from mirror_analysis.probing.nwb import read_nwb
 
         blocks = read_nwb(path)
         if not 0 <= block < len(blocks):
@@ -323,7 +324,7 @@ def record(
 
     ``trials`` has one row per step: ``episode, step, behaviour, vision_x, vision_y,
     vision_phi, action`` (the demonstration schema; its ``x, y, phi``, when present, enter
-    the long-form table); ``seed`` labels the subject. A :class:`~mirror_analysis.perturb.
+    the long-form table); ``seed`` labels the subject. A :class:`~mirror_analysis.model.perturb.
     Perturbed` network is recorded under its perturbations, which the recording keeps.
     """
     check_table(trials, TRIAL_COLUMNS, "trials")

@@ -1,7 +1,7 @@
 """Time-resolved views of a recording: what a physiologist plots before any statistics.
 
-Every function takes a :class:`~mirror_analysis.probes.Recording` (and, where classes
-enter, the unit-class frame of :func:`mirror_analysis.classify.classify_units`) and returns
+Every function takes a :class:`~mirror_analysis.probing.probes.Recording` (and, where classes
+enter, the unit-class frame of :func:`mirror_analysis.probing.classify.classify_units`) and returns
 a long-form pandas DataFrame (``seed, area, signal, condition``, the view's keys, ``value``):
 
 - :func:`time_courses`: PSTH-like mean activity of each unit class aligned to events
@@ -21,7 +21,7 @@ a long-form pandas DataFrame (``seed, area, signal, condition``, the view's keys
 
 The model has rates, not spikes: every value is an activation (or a distance), and a
 "raster" or "PSTH" here is a mean of activations, never a count. Responses follow
-:mod:`mirror_analysis.selectivity`: HM activations (``HM.r`` in the recognition
+:mod:`mirror_analysis.probing.selectivity`: HM activations (``HM.r`` in the recognition
 conditions, ``HM.r2`` in execution and language only), SOM ``-distance`` (signal
 ``'-distance'``: larger is nearer). :func:`tuning_curves` records a named probe as it is.
 """
@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._validation import (
+from mirror_analysis._validation import (
     as_float_array,
     as_units,
     check_choice,
@@ -42,10 +42,22 @@ from ._validation import (
     check_table,
     integer_array,
 )
-from .classify import CLASSES, CONDITION_TESTS, _check_recording, _grid, label_tuning
-from .encoding import WORDS
-from .probes import Probe, Recording
-from .selectivity import RESPONSE_SIGNALS, _codes, label_levels, responses, step_labels
+from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.probing.classify import (
+    CLASSES,
+    CONDITION_TESTS,
+    _check_recording,
+    _grid,
+    label_tuning,
+)
+from mirror_analysis.probing.probes import Probe, Recording
+from mirror_analysis.probing.selectivity import (
+    RESPONSE_SIGNALS,
+    _codes,
+    label_levels,
+    responses,
+    step_labels,
+)
 
 #: The events time courses are aligned to.
 EVENTS = ("onset", "action_change")
@@ -181,7 +193,7 @@ def _check_lags(lags: tuple[int, int]) -> np.ndarray:
 def unit_class_labels(classes: pd.DataFrame, n_units: int, seed: int) -> np.ndarray:
     """Each unit's class (object array ``(n_units,)``, None for units the frame lacks).
 
-    ``classes`` is a :func:`~mirror_analysis.classify.classify_units` frame (``unit, cls``;
+    ``classes`` is a :func:`~mirror_analysis.probing.classify.classify_units` frame (``unit, cls``;
     with a ``definition`` column only the field's definitions are used, with a ``seed``
     column only the rows of ``seed``).
     """
@@ -382,12 +394,12 @@ def time_courses(
     recording
         A recording holding the area's response in each of ``conditions``.
     classes
-        A :func:`~mirror_analysis.classify.classify_units` frame (HM only): adds one
+        A :func:`~mirror_analysis.probing.classify.classify_units` frame (HM only): adds one
         population per class present besides :data:`ALL` (every unit).
     area
-        ``'HM'`` or ``'SOM'`` (responses as :func:`mirror_analysis.selectivity.responses`).
+        ``'HM'`` or ``'SOM'`` (responses as :func:`mirror_analysis.probing.selectivity.responses`).
     conditions
-        Conditions of :data:`mirror_analysis.selectivity.RESPONSE_SIGNALS` for the area.
+        Conditions of :data:`mirror_analysis.probing.selectivity.RESPONSE_SIGNALS` for the area.
     events
         Some of :data:`EVENTS` (:func:`alignment_events`).
     lags
@@ -489,8 +501,8 @@ def unit_raster(
     units
         Flat unit indices (default: every unit, or every unit ``classes`` names).
     classes
-        A :func:`~mirror_analysis.classify.classify_units` frame (HM only): rows are
-        grouped by class first (in :data:`~mirror_analysis.classify.CLASSES` order).
+        A :func:`~mirror_analysis.probing.classify.classify_units` frame (HM only): rows are
+        grouped by class first (in :data:`~mirror_analysis.probing.classify.CLASSES` order).
     episodes
         Episode ids shown (default: all), in episode order.
     max_steps
@@ -501,7 +513,7 @@ def unit_raster(
         The condition that defines the preference (default execution): the label of the
         largest mean response over all steps of the recording in that condition (actions:
         the teacher's in a recognition condition, the produced ones in a performance
-        condition, as :func:`mirror_analysis.selectivity.step_labels`).
+        condition, as :func:`mirror_analysis.probing.selectivity.step_labels`).
 
     Returns
     -------
@@ -555,7 +567,7 @@ def class_raster(
     """A class x step heatmap: each HM class population's mean activity at every step.
 
     Rows are :data:`ALL` (every unit) and each class present, in
-    :data:`~mirror_analysis.classify.CLASSES` order (``order``); ``episodes`` and
+    :data:`~mirror_analysis.probing.classify.CLASSES` order (``order``); ``episodes`` and
     ``max_steps`` as :func:`unit_raster`.
 
     Returns
@@ -747,7 +759,7 @@ def observation_execution(
     """Each HM unit's mean response in execution, in observation and to the scene.
 
     Each response is the mean over every trial step of the change from its matching
-    reference on the same step (:data:`mirror_analysis.classify.CONDITION_TESTS`):
+    reference on the same step (:data:`mirror_analysis.probing.classify.CONDITION_TESTS`):
 
     - ``execution``: ``HM.r2`` in execution minus ``HM.r1`` with every input silent (the
       null baseline, f(0) = 1/65);

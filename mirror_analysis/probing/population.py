@@ -18,7 +18,7 @@ Do observation and execution share one population code, as mirror neurons would 
   the variance of its own top-k subspace; null from random subspaces drawn from the data
   covariance, ceiling from split halves of the condition itself.
 
-Responses and labels are those of :mod:`mirror_analysis.selectivity` (HM activations, SOM
+Responses and labels are those of :mod:`mirror_analysis.probing.selectivity` (HM activations, SOM
 ``-distance``; actions are the teacher's in recognition, the produced ones in performance).
 """
 
@@ -31,12 +31,12 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ._threads import single_blas_thread
-from ._validation import check_choice, check_int, check_rng
-from .config import CodeConfig
-from .encoding import ACTIONS, WORDS, encode_vision
-from .probes import Recording
-from .selectivity import (
+from mirror_analysis._threads import single_blas_thread
+from mirror_analysis._validation import check_choice, check_int, check_rng
+from mirror_analysis.model.config import CodeConfig
+from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_vision
+from mirror_analysis.probing.probes import Recording
+from mirror_analysis.probing.selectivity import (
     AREAS,
     LABELS,
     RESPONSE_SIGNALS,
@@ -255,7 +255,7 @@ def vision_codes(recording: Recording, codes: CodeConfig | None = None) -> np.nd
     """The encoded vision input of every step, ``(n_steps, 96)`` (``[x, y, phi]`` codes).
 
     The states are the trials' ``vision_x, vision_y, vision_phi``; ``codes`` is the
-    network's :class:`~mirror_analysis.config.CodeConfig` (default: the default codes).
+    network's :class:`~mirror_analysis.model.config.CodeConfig` (default: the default codes).
     """
     trials = _check_recording(recording).trials
     missing = [c for c in ("vision_x", "vision_y", "vision_phi") if c not in trials.columns]

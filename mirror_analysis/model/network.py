@@ -24,17 +24,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import __version__
-from ._validation import (
+from mirror_analysis._validation import (
     NotFittedError,
     as_batch,
     as_float_array,
     check_fitted,
-    check_model_metadata,
     check_table,
 )
-from .config import CodeConfig, NetworkConfig
-from .encoding import (
+from mirror_analysis._version import __version__
+from mirror_analysis.model.config import CodeConfig, NetworkConfig
+from mirror_analysis.model.encoding import (
     ACTIONS,
     WORDS,
     encode_motor,
@@ -44,11 +43,16 @@ from .encoding import (
     motor_rows,
     word_distances,
 )
-from .hm import HMArea
-from .layout import InputLayout
-from .modelfile import ModelFileError, read_model_file, write_model_file
-from .perturb import Perturbation, PerturbationSet
-from .som import SOMArea
+from mirror_analysis.model.hm import HMArea
+from mirror_analysis.model.layout import InputLayout
+from mirror_analysis.model.modelfile import (
+    ModelFileError,
+    check_model_metadata,
+    read_model_file,
+    write_model_file,
+)
+from mirror_analysis.model.perturb import Perturbation, PerturbationSet
+from mirror_analysis.model.som import SOMArea
 
 MODEL_FORMAT = "mirror-analysis/MirrorNetwork"
 DEMONSTRATION_COLUMNS = ("vision_x", "vision_y", "vision_phi", "action", "behaviour")
@@ -102,7 +106,7 @@ def check_demonstrations(
 
     Cheap checks of every row: the columns of :data:`DEMONSTRATION_COLUMNS`, finite
     numeric vision columns, ``vision_x`` and ``vision_y`` inside the coded ranges of
-    ``codes`` (default :class:`~mirror_analysis.config.CodeConfig`), known actions and
+    ``codes`` (default :class:`~mirror_analysis.model.config.CodeConfig`), known actions and
     words, and a boolean ``direction_change`` where present.
 
     Raises
@@ -417,7 +421,7 @@ class MirrorNetwork:
 
         From the input ``z`` (``r = f(W_bu z + current)``), or, for the step-2 activation
         ``r`` that has no explicit net input, ``f(f^-1(r) + current)`` on the driven units
-        (:mod:`mirror_analysis.perturb`). Without a current this is the unperturbed pass.
+        (:mod:`mirror_analysis.model.perturb`). Without a current this is the unperturbed pass.
         """
         injected = at.current(site)
         if r is None:
@@ -447,7 +451,7 @@ class MirrorNetwork:
 
         ``vision`` is a code ``(96,)`` or ``(n, 96)``; ``motor`` a motor code (or action
         name[s]) for the same rows; ``perturbations`` act at the sites ``HM.r``,
-        ``SOM.distance`` and ``language.top_down`` (:mod:`mirror_analysis.perturb`).
+        ``SOM.distance`` and ``language.top_down`` (:mod:`mirror_analysis.model.perturb`).
 
         Raises
         ------
@@ -489,7 +493,7 @@ class MirrorNetwork:
         ``vision`` is a code ``(96,)`` or ``(n, 96)``; ``word`` a word, a list of words or
         a language code ``(80,)``/``(n, 80)`` (e.g. zeros for a no-language control);
         ``perturbations`` act at the sites ``HM.r1``, ``SOM.distance``, ``HM.r2`` and
-        ``motor.output`` (:mod:`mirror_analysis.perturb`). ``reconstruction`` is ``W_td r2``
+        ``motor.output`` (:mod:`mirror_analysis.model.perturb`). ``reconstruction`` is ``W_td r2``
         of the (perturbed) ``r2``; ``motor`` its motor rows after any motor perturbation.
 
         Raises

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .config import CodeConfig, HMConfig
+from mirror_analysis.model.config import CodeConfig, HMConfig
 
 N_MOTOR = 4
 N_PHONEME_ROWS = 4

@@ -15,7 +15,7 @@ Anything that needs the arena (sampling random states, asking the teacher) is th
 these functions receive DataFrames, vision codes and models. A *model* is anything with
 ``perform(vision_codes, words)`` (and ``recognise(vision_codes, motor_codes)``) returning
 objects with ``.motor``/``.action`` (``.word``/``.word_distance``): :class:`MirrorNetwork`
-and the one-step models of :mod:`mirror_analysis.onestep`.
+and the one-step models of :mod:`mirror_analysis.reproduction.onestep`.
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._validation import as_float_array, check_int, check_rng, check_table
-from .config import CodeConfig
-from .encoding import ACTIONS, WORDS, encode_motor, encode_vision
+from mirror_analysis._validation import as_float_array, check_int, check_rng, check_table
+from mirror_analysis.model.config import CodeConfig
+from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_motor, encode_vision
 
 #: The paper's Table 1: behaviour -> (errors in 1000 steps, most failing unit, sign, count).
 PAPER_TABLE1: dict[str, tuple[int, str, str, int]] = {
@@ -489,7 +489,7 @@ def activation_frames(
     Parameters
     ----------
     net
-        A :class:`~mirror_analysis.network.MirrorNetwork`.
+        A :class:`~mirror_analysis.model.network.MirrorNetwork`.
     demonstrations
         The steps to show, in order (e.g. ten steps of one 'go' episode).
     mode

@@ -4,7 +4,7 @@ The public one-step methods (:meth:`HMArea.transfer`, :meth:`HMArea.infer`,
 :meth:`HMArea.reconstruct`, :meth:`HMArea.wake_step`, :meth:`HMArea.sleep_code`,
 :meth:`HMArea.sleep_step`) are the definition of the algorithm; :meth:`HMArea.fit` runs
 them sample by sample (``engine='numpy'``) or runs a compiled loop of the same equations
-(``engine='numba'``, :mod:`mirror_analysis.kernels`), tested equal to them.
+(``engine='numba'``, :mod:`mirror_analysis.model.kernels`), tested equal to them.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ._validation import as_float_array, check_choice, check_int, check_positive
-from .config import ENGINES, HMConfig
-from .kernels import hm_train_chunk
-from .progress import run_chunks
+from mirror_analysis._validation import as_float_array, check_choice, check_int, check_positive
+from mirror_analysis.model.config import ENGINES, HMConfig
+from mirror_analysis.model.kernels import hm_train_chunk
+from mirror_analysis.progress import run_chunks
 
 
 def _seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
@@ -206,7 +206,7 @@ class HMArea:
         ``r`` outside ``f``'s open range ``(0, 1)`` is first clipped to ``[1e-6, 1 - 1e-6]``
         (``f`` reaches neither 0 nor 1 at a finite net input). Used to inject current into
         the step-2 activation, which the paper sets to the SOM winner's HM weights rather
-        than computing it from a net input (:mod:`mirror_analysis.perturb`).
+        than computing it from a net input (:mod:`mirror_analysis.model.perturb`).
         """
         c = self.config
         r = np.clip(np.asarray(r, dtype=np.float64), 1e-6, 1.0 - 1e-6)

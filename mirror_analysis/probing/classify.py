@@ -55,9 +55,15 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ._validation import check_choice, check_int, check_positive, check_rng, check_table
-from .encoding import ACTIONS, WORDS
-from .statistics import benjamini_hochberg, odds_ratio
+from mirror_analysis._validation import (
+    check_choice,
+    check_int,
+    check_positive,
+    check_rng,
+    check_table,
+)
+from mirror_analysis.model.encoding import ACTIONS, WORDS
+from mirror_analysis.stats.summary import benjamini_hochberg, odds_ratio
 
 #: Unit classes of the field's definitions, in the order used in tables and plots.
 CLASSES = ("mirror", "canonical", "purely_motor", "visual", "unmodulated")
@@ -120,7 +126,7 @@ def _check_recording(recording: Any, keys: Sequence[tuple[str, str]]) -> None:
     trials = getattr(recording, "trials", None)
     if not isinstance(arrays, dict) or not isinstance(trials, pd.DataFrame):
         raise ValueError(
-            f"recording must be a mirror_analysis.probes.Recording, got {type(recording)!r}"
+            f"recording must be a mirror_analysis.probing.probes.Recording, got {type(recording)!r}"
         )
     missing = [f"{c}/{p}" for c, p in keys if (c, p) not in arrays]
     if missing:
@@ -298,7 +304,7 @@ def cell_modulation(recording: Any, conditions: Sequence[str] | None = None) -> 
     Parameters
     ----------
     recording
-        A :class:`mirror_analysis.probes.Recording` holding the arrays of
+        A :class:`mirror_analysis.probing.probes.Recording` holding the arrays of
         :data:`CONDITION_TESTS` for ``conditions``.
     conditions
         Names of :data:`CONDITION_TESTS` (default: all).
@@ -458,7 +464,7 @@ def classify_units(
     Parameters
     ----------
     recording
-        A :class:`mirror_analysis.probes.Recording` of every condition of
+        A :class:`mirror_analysis.probing.probes.Recording` of every condition of
         :data:`CONDITION_TESTS` plus ``('execution', 'motor.output')``.
     alpha
         False-discovery rate of the family of all units x cells x conditions.

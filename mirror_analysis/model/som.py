@@ -13,11 +13,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ._validation import as_float_array, check_choice, check_int, check_positive
-from .config import ENGINES, SOMConfig, validate_knots
-from .hm import _seed_sequence
-from .kernels import som_train_chunk
-from .progress import run_chunks
+from mirror_analysis._validation import as_float_array, check_choice, check_int, check_positive
+from mirror_analysis.model.config import ENGINES, SOMConfig, validate_knots
+from mirror_analysis.model.hm import _seed_sequence
+from mirror_analysis.model.kernels import som_train_chunk
+from mirror_analysis.progress import run_chunks
 
 
 def flush_subnormals(W: np.ndarray) -> None:

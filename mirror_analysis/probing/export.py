@@ -1,12 +1,12 @@
 """Recordings in the field's formats: xarray, Parquet read-back, and what the NWB files share.
 
-A :class:`~mirror_analysis.probes.Recording` leaves the toolkit as
+A :class:`~mirror_analysis.probing.probes.Recording` leaves the toolkit as
 
-- a long-form table (:meth:`~mirror_analysis.probes.Recording.to_frame`, Parquet with
-  :meth:`~mirror_analysis.probes.Recording.to_parquet`, read back exactly by
+- a long-form table (:meth:`~mirror_analysis.probing.probes.Recording.to_frame`, Parquet with
+  :meth:`~mirror_analysis.probing.probes.Recording.to_parquet`, read back exactly by
   :func:`read_parquet`);
 - a labelled ``xarray.Dataset`` (:func:`to_xarray`);
-- an NWB 2 file (:mod:`mirror_analysis.nwb`), which pynapple, NWB Widgets and the DANDI
+- an NWB 2 file (:mod:`mirror_analysis.probing.nwb`), which pynapple, NWB Widgets and the DANDI
   tools open.
 
 Formats beyond Parquet need the optional extra ``[nwb]`` (pynwb, pynapple, xarray): a
@@ -26,11 +26,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
-from .encoding import ACTIONS
-from .perturb import Perturbation
+from mirror_analysis.model.encoding import ACTIONS
+from mirror_analysis.model.perturb import Perturbation
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .probes import Recording
+    from mirror_analysis.probing.probes import Recording
 
 #: The format tag and schema version of :func:`recording_metadata`.
 FORMAT = "mirror-analysis-recording"
@@ -136,7 +136,7 @@ def recording_from_metadata(
 ) -> Recording:
     """Assemble a read-only :class:`Recording` from a file's metadata and arrays (in the
     order of ``meta['keys']``)."""
-    from .probes import Recording
+    from mirror_analysis.probing.probes import Recording
 
     rec = Recording(
         seed=int(meta["seed"]),
@@ -167,7 +167,7 @@ def check_target(path: str | os.PathLike[str], overwrite: bool) -> Path:
 
 def package_version() -> str:
     """The version of mirror-analysis that writes a file."""
-    from . import __version__
+    from mirror_analysis._version import __version__
 
     return __version__
 
@@ -183,7 +183,7 @@ def read_parquet(path: str | os.PathLike[str]) -> Recording:
     """
     import pyarrow.parquet as pq
 
-    from .probes import PARQUET_KEY
+    from mirror_analysis.probing.probes import PARQUET_KEY
 
     p = Path(path)
     if not p.is_file():
@@ -230,7 +230,7 @@ def check_units(units: pd.DataFrame | None, n_units: int) -> pd.DataFrame | None
 
     ``units`` holds a ``unit`` column and any metadata columns (e.g. ``cls`` and the
     ``rf_<action>`` / ``in_motor_rf`` motor-field columns of
-    :func:`mirror_analysis.classify.classify_units`); columns ``seed``, ``definition``,
+    :func:`mirror_analysis.probing.classify.classify_units`); columns ``seed``, ``definition``,
     ``row`` and ``col`` are dropped (the sheet position comes from the recording).
     """
     if units is None:
@@ -274,7 +274,7 @@ def to_xarray(recording: Recording, units: pd.DataFrame | None = None) -> Any:
     motor-field membership. Perturbations are in ``ds.attrs['perturbations']``.
     """
     xr = require("xarray")
-    from .probes import INSTRUCTED_CONDITIONS
+    from mirror_analysis.probing.probes import INSTRUCTED_CONDITIONS
 
     trials = recording.trials
     n = len(trials)

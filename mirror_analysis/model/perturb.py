@@ -1,7 +1,7 @@
 """Stimulation and ablation: clamp, silence, scale, drive or inject current into any units.
 
 A :class:`Perturbation` names a *site* of a pass through the hierarchy, the same
-``area.signal`` names the probes record (:mod:`mirror_analysis.probes`), a set of units and
+``area.signal`` names the probes record (:mod:`mirror_analysis.probing.probes`), a set of units and
 what is done to them:
 
 ================  ===========================  ==========================================
@@ -22,7 +22,7 @@ Modes:
   ``f``'s range ``(0, 1)``. At ``HM.r`` and ``HM.r1`` the net input is ``W_bu z``. At
   ``HM.r2`` the top-down drive has no explicit net input (the paper sets ``r2`` to the SOM
   winner's HM weights), so it is the net input that ``f`` maps to those weights,
-  ``f^-1(r2)`` (:meth:`~mirror_analysis.hm.HMArea.inverse_transfer`): the driven unit's
+  ``f^-1(r2)`` (:meth:`~mirror_analysis.model.hm.HMArea.inverse_transfer`): the driven unit's
   output becomes ``f(f^-1(r2) + value)``. Currents of several perturbations of one site add.
 - ``clamp`` sets the units' output to ``value``; ``silence`` sets it to the site's silent
   level (0 for activations; ``+inf`` for SOM distances, i.e. the unit can no longer win);

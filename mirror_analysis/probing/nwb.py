@@ -28,7 +28,7 @@ where                             what
                                   :func:`read_nwb` needs to give the recordings back exactly
 ================================  ===============================================================
 
-Needs the ``[nwb]`` extra (pynwb); :func:`mirror_analysis.export.require` names it when it
+Needs the ``[nwb]`` extra (pynwb); :func:`mirror_analysis.probing.export.require` names it when it
 is missing. Files are written atomically.
 """
 
@@ -48,7 +48,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .export import (
+from mirror_analysis.model.modelfile import atomic_write_path
+from mirror_analysis.probing.export import (
     RecordingFileError,
     check_metadata,
     check_target,
@@ -58,8 +59,7 @@ from .export import (
     recording_metadata,
     require,
 )
-from .modelfile import atomic_write_path
-from .probes import INSTRUCTED_CONDITIONS, RECOGNITION_CONDITIONS, Recording
+from mirror_analysis.probing.probes import INSTRUCTED_CONDITIONS, RECOGNITION_CONDITIONS, Recording
 
 #: One control step of the arena: ``ArenaConfig.substeps * time_step`` = 8 x 0.02 s.
 STEP_SECONDS = 0.16
@@ -157,7 +157,7 @@ _COLUMN_DESCRIPTIONS = {
     "block": "recording block in this file (0 = the first; see intervals/perturbations)",
     "perturbation": "the perturbations of the block's network ('none' = intact)",
     "condition": "input condition: observation, execution, vision_only, motor_only, "
-    "language_only or null (mirror_analysis.probes)",
+    "language_only or null (mirror_analysis.probing.probes)",
     "episode": "episode (trial) id in the held-out demonstrations",
     "step": "step within the episode",
     "behaviour": "the behaviour the step comes from (go, pick, lift)",
@@ -176,7 +176,7 @@ _COLUMN_DESCRIPTIONS = {
     "unit": "flat index on the sheet (row * n_cols + col): the column of the time series",
     "row": "sheet row",
     "col": "sheet column",
-    "cls": "unit class (mirror_analysis.classify: mirror, canonical, purely_motor, visual, "
+    "cls": "unit class (mirror_analysis.probing.classify: mirror, canonical, purely_motor, visual, "
     "unmodulated)",
     "in_motor_rf": "inside some motor unit's receptive field (generative weights)",
 }
@@ -226,14 +226,14 @@ def write_nwb(
     Parameters
     ----------
     recordings
-        One :class:`~mirror_analysis.probes.Recording` or several of the same seed (e.g. the
+        One :class:`~mirror_analysis.probing.probes.Recording` or several of the same seed (e.g. the
         intact network, then stimulated and lesioned ones: their perturbations become
         ``intervals/perturbations``).
     path
         The ``.nwb`` file; an existing one is refused unless ``overwrite``.
     units
-        Per-HM-unit metadata (:func:`mirror_analysis.export.check_units`), e.g. the
-        ``definition == 'field'`` rows of :func:`mirror_analysis.classify.classify_units`.
+        Per-HM-unit metadata (:func:`mirror_analysis.probing.export.check_units`), e.g. the
+        ``definition == 'field'`` rows of :func:`mirror_analysis.probing.classify.classify_units`.
     config
         The model's configuration (JSON-ready), stored with the seed in ``notes``.
     step_seconds
@@ -301,8 +301,10 @@ def write_nwb(
         ),
         institution="mirror-analysis (simulation)",
         keywords=["mirror neurons", "F5", "F6", "Helmholtz machine", "self-organising map"],
-        source_script=f"mirror-analysis {package_version()} (mirror_analysis.nwb.write_nwb)",
-        source_script_file_name="mirror_analysis/nwb.py",
+        source_script=(
+            f"mirror-analysis {package_version()} (mirror_analysis.probing.nwb.write_nwb)"
+        ),
+        source_script_file_name="mirror_analysis/probing/nwb.py",
         notes=json.dumps(notes),
         subject=pynwb.file.Subject(
             subject_id=f"seed{seed}",
@@ -343,7 +345,7 @@ def write_nwb(
         )
         for col, desc in (
             ("block", "recording block"),
-            ("site", "site of the pass (mirror_analysis.perturb.SITES)"),
+            ("site", "site of the pass (mirror_analysis.model.perturb.SITES)"),
             ("mode", "clamp, silence, scale, add or current"),
             ("n_units", "number of perturbed units"),
         ):
@@ -466,7 +468,7 @@ def _describe(col: str) -> str:
     """The description of a table column."""
     if col.startswith("rf_"):
         return f"inside the receptive field of the motor unit '{col[3:]}' (generative weights)"
-    return _COLUMN_DESCRIPTIONS.get(col, f"{col} (mirror_analysis.classify)")
+    return _COLUMN_DESCRIPTIONS.get(col, f"{col} (mirror_analysis.probing.classify)")
 
 
 def _table(cls: Any, name: str, description: str, frame: pd.DataFrame) -> Any:

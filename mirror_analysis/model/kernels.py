@@ -1,6 +1,6 @@
 """Compiled (numba) training loops: the same equations as the public one-step methods.
 
-:class:`~mirror_analysis.hm.HMArea` and :class:`~mirror_analysis.som.SOMArea` define the
+:class:`~mirror_analysis.model.hm.HMArea` and :class:`~mirror_analysis.model.som.SOMArea` define the
 algorithm one sample at a time in numpy; the loops here run exactly those equations, in the
 weights' precision, over a chunk of samples without returning to Python. They are tested
 equal to the one-step methods (``tests/test_kernels.py``). The loops are single-threaded on
@@ -166,7 +166,7 @@ def hm_train_chunk(
     """Wake-sleep over ``Z[idx]`` in place on ``W_bu`` and ``W_td``; ``err[t] = |z - z~|^2``.
 
     ``scale`` is indexed like ``Z`` (per-sample wake-rate multiplier); ``codes`` holds the
-    sleep codes as padded unit indices (:func:`mirror_analysis.hm.sleep_code_indices`).
+    sleep codes as padded unit indices (:func:`mirror_analysis.model.hm.sleep_code_indices`).
     """
     t = W_bu.dtype.type
     _hm_kernel(

@@ -17,9 +17,9 @@ from importlib import resources
 
 import numpy as np
 
-from ._validation import as_float_array, as_rows, check_choice, check_positive
-from .config import CodeConfig
-from .layout import N_LANGUAGE, N_MOTOR, N_PHONEME_FEATURES, N_PHONEME_ROWS
+from mirror_analysis._validation import as_float_array, as_rows, check_choice, check_positive
+from mirror_analysis.model.config import CodeConfig
+from mirror_analysis.model.layout import N_LANGUAGE, N_MOTOR, N_PHONEME_FEATURES, N_PHONEME_ROWS
 
 ACTIONS: tuple[str, ...] = ("forward", "backward", "right", "left")
 WORDS: tuple[str, ...] = ("go", "pick", "lift")
@@ -225,7 +225,7 @@ def decode_motor(motor: np.ndarray) -> str | np.ndarray:
 @functools.cache
 def phoneme_table() -> dict[str, np.ndarray]:
     """The 46-phoneme x 20-feature table shipped as package data (see data/README.md)."""
-    text = resources.files(__package__).joinpath("data/phoneme_features.csv").read_text()
+    text = resources.files("mirror_analysis").joinpath("data/phoneme_features.csv").read_text()
     rows = list(csv.reader(text.splitlines()))
     header, body = rows[0], rows[1:]
     if len(header) != N_PHONEME_FEATURES + 1:

@@ -11,6 +11,7 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -126,3 +127,51 @@ def read_model_file(
             f"{SCHEMA_VERSION}: upgrade mirror-analysis"
         )
     return arrays, meta
+
+
+def check_model_metadata(
+    meta: Mapping[str, Any], source: object, counters: Sequence[str] = ()
+) -> tuple[dict[str, Any], bool, dict[str, int]]:
+    """The configuration, fitted flag and sample counters of a model file's metadata.
+
+    Parameters
+    ----------
+    meta
+        The metadata of :func:`mirror_analysis.model.modelfile.read_model_file`.
+    source
+        The file, named in the error messages.
+    counters
+        Keys of sample counters (absent: 0).
+
+    Returns
+    -------
+    (config, is_fitted, counts)
+        ``config`` a dict, ``is_fitted`` a bool (absent: ``False``), ``counts`` the
+        non-negative integer of each of ``counters``.
+
+    Raises
+    ------
+    ModelFileError
+        If a value has the wrong type, naming the key, the value and what was expected.
+    """
+    if "config" not in meta:
+        raise ModelFileError(f"{source} lacks the metadata 'config'")
+    config = meta["config"]
+    if not isinstance(config, dict):
+        raise ModelFileError(
+            f"{source}: metadata 'config' is {config!r:.80}; expected a JSON object"
+        )
+    fitted = meta.get("is_fitted", False)
+    if not isinstance(fitted, bool):
+        raise ModelFileError(
+            f"{source}: metadata 'is_fitted' is {fitted!r:.80}; expected true or false"
+        )
+    counts = {}
+    for key in counters:
+        value = meta.get(key, 0)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ModelFileError(
+                f"{source}: metadata {key!r} is {value!r:.80}; expected a non-negative integer"
+            )
+        counts[key] = value
+    return config, fitted, counts
