@@ -13,23 +13,17 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.reproduction.experiments import (
-    recognition_accuracy,
-    recognition_steps,
-    table1_counts,
-    table1_protocol,
-    word_sensitivity,
-)
-from mirror_analysis.reproduction.onestep import (
-    language_bias_summary,
-    units_per_word_situation,
-    word_motor_effect,
-)
+from mirror_analysis.reproduction.language_bias import language_bias_summary, word_motor_effect
+from mirror_analysis.reproduction.recognition import recognition_accuracy, recognition_steps
+from mirror_analysis.reproduction.separate_units import units_per_word_situation
+from mirror_analysis.reproduction.table1 import table1_counts, table1_protocol
+from mirror_analysis.reproduction.word_sensitivity import word_sensitivity
 
 from . import table1
-from .common import RESULT_INPUTS, Subject, cached_frames
+from .entries import cached_frames
 from .entry import entry_points
 from .report import Report
+from .subjects import RESULT_INPUTS, Subject
 from .table1 import summarise_over_seeds
 
 NAME = "architectures"
@@ -87,7 +81,7 @@ def derived(subject: Subject) -> int:
     return int(subject.rng("architectures").integers(2**31))
 
 
-#: The model kinds this experiment uses (``analyses.common.MODEL_KINDS``; trained before it
+#: The model kinds this experiment uses (``analyses.subjects.MODEL_KINDS``; trained before it
 #: runs).
 TRAINED_MODELS = ("hierarchy", "onestep-som", "onestep-hm")
 

@@ -16,9 +16,10 @@ import pandas as pd
 
 from mirror_analysis.model.encoding import WORDS
 
-from .common import Subject, cached_frame, cached_frames
+from .entries import cached_frame, cached_frames
 from .entry import entry_points
 from .report import Report
+from .subjects import Subject
 from .table1 import summarise_over_seeds
 
 NAME = "closed_loop"
@@ -238,7 +239,7 @@ def fig1_paths(subject: Subject, trajectories: pd.DataFrame) -> pd.DataFrame:
 def plot_go_trajectories(fig1: pd.DataFrame, seed: int | None = None):
     """Fig. 1: the teacher's and the student's 'go' paths of :func:`fig1_paths` (first seed
     unless ``seed``), the robot drawn at the frame's ``highlight`` step."""
-    from sim_bullet.plotting import plot_go_episode
+    from sim_bullet.episode_plots import plot_go_episode
     from sim_bullet.teacher import TeacherConfig
 
     rows = _one_seed(fig1, seed)
@@ -293,7 +294,7 @@ def plot_closed_loop_trajectories(
 ):
     """Each behaviour's teacher and student paths from the first ``n_episodes`` starts of
     one seed (the first unless ``seed``); the student's success in the legend."""
-    from sim_bullet.plotting import plot_behaviour_trajectories
+    from sim_bullet.episode_plots import plot_behaviour_trajectories
 
     rows = _one_seed(trajectories, seed)
     outcomes = None if episodes is None else episodes[episodes["seed"] == rows["seed"].iloc[0]]

@@ -1,8 +1,8 @@
 """The two entry points every experiment script has: ``run(config)`` and ``main(argv)``.
 
 ``run, main = entry_points(NAME)`` in ``analyses/<NAME>.py``; both go through
-:mod:`analyses.pipeline` with ``only=[NAME]`` (imported when called, because the pipeline
-imports the scripts).
+:mod:`analyses.pipeline` with ``only=[NAME]``. The scripts are above the pipeline: it knows
+them by name and imports each one when it runs (:func:`analyses.pipeline.script`).
 """
 
 from __future__ import annotations
@@ -10,18 +10,17 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from .pipeline import cli_main
+from .pipeline import run as run_experiments
+
 
 def entry_points(name: str) -> tuple[Callable[..., dict[str, Any]], Callable[..., int]]:
     """``run(config, **options)`` and ``main(argv)`` of the experiment ``name``."""
 
     def run(config: Any, **options: Any) -> dict[str, Any]:
-        from .pipeline import run as run_experiments
-
         return run_experiments(config, only=[name], **options)
 
     def main(argv: list[str] | None = None) -> int:
-        from .pipeline import cli_main
-
         return cli_main(argv, prog=f"python -m analyses.{name}", only=[name])
 
     run.__doc__ = (

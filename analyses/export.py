@@ -31,9 +31,10 @@ from mirror_analysis.probing.probes import Recording, record
 from mirror_analysis.progress import progress_bar
 
 from .cli_checks import folder_argument, run_interruptible, usage_error
-from .common import REPRODUCE_PRESETS, Subject, check_cache, reproduce_config, teacher_for
+from .common import REPRODUCE_PRESETS, check_cache, reproduce_config, teacher_for
 from .probing import class_units, recording, trials, unit_classes
 from .report import check_writable
+from .subjects import Subject
 
 PROG = "mirror-analysis export"
 #: Current (net-input units) of the export's stimulation block: the middle of the probing
@@ -42,7 +43,7 @@ STIMULATION_CURRENT = 1.0
 #: Conditions of the perturbed blocks: action observation and execution.
 PERTURBED_CONDITIONS = ("observation", "execution")
 #: The class whose units the perturbed blocks stimulate and lesion
-#: (one of :data:`mirror_analysis.probing.classify.CLASSES`).
+#: (one of :data:`mirror_analysis.probing.unit_classes.CLASSES`).
 PERTURBED_CLASS = "mirror"
 
 

@@ -16,11 +16,11 @@ from mirror_analysis.plots import (
     plot_motor_fields,
     plot_som_fields,
 )
-from mirror_analysis.reproduction.experiments import activation_frames
+from mirror_analysis.reproduction.activations import activation_frames
 
-from .common import Subject
 from .entry import entry_points
 from .report import Report
+from .subjects import Subject
 
 NAME = "figures"
 TITLE = "Figures 3-6: codes, receptive fields, activation sequences"

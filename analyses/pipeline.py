@@ -2,7 +2,11 @@
 
 ``run`` computes the requested experiments for every seed (in parallel, cached) and writes
 their report sections; ``cli_main`` is the command line of ``reproduce`` and of each script
-in ``analyses/`` (which passes ``only=[its name]``).
+in ``analyses/`` (which passes ``only=[its name]``, through :mod:`analyses.entry`).
+
+The pipeline knows the experiments by name (:data:`REPRODUCTION`, ``figures``,
+:data:`PROBING`) and imports the script ``analyses/<name>.py`` of each one when it runs
+(:func:`script`): the scripts are above the pipeline, which never imports them by module.
 """
 
 from __future__ import annotations
@@ -25,14 +29,11 @@ from mirror_analysis._threads import single_blas_thread
 from mirror_analysis.stats.claims import KINDS, VALUE_COLUMNS, evaluate, headline
 from sim_bullet.workers import cap_workers, usable_cpus
 
-from . import architectures, closed_loop, figures, recognition, table1, table1_readings, training
 from .cli_checks import folder_argument, run_interruptible
 from .common import (
     DEFAULT_OUT,
     REPRODUCE_PRESETS,
-    TRAINING_STAGES,
     ReproduceConfig,
-    Subject,
     check_cache,
     reproduce_config,
     teacher_for,
@@ -46,10 +47,19 @@ from .report import (
     read_report_summary,
     report_files,
 )
+from .subjects import TRAINING_STAGES, Subject
 
-REPRODUCTION = {
-    m.NAME: m for m in (training, recognition, table1, table1_readings, closed_loop, architectures)
-}
+#: The experiments of the reproduction (``analyses/<name>.py``), imported when they run.
+REPRODUCTION = (
+    "training",
+    "recognition",
+    "table1",
+    "table1_readings",
+    "closed_loop",
+    "architectures",
+)
+#: Figures 3-6 of the paper (``analyses/figures.py``): one section from seed 0, no per-seed part.
+FIGURES = "figures"
 #: The probing experiments (``analyses/<name>.py``), imported when they run.
 PROBING = (
     "probe_units",
@@ -64,8 +74,8 @@ PROBING = (
 CLAIMS = "claims"
 #: Family-wise level of each kind of the claims registry (Holm).
 CLAIMS_ALPHA = 0.05
-SECTIONS = (*REPRODUCTION, figures.NAME, *PROBING, CLAIMS)
-DEFAULT_SECTIONS = (*REPRODUCTION, figures.NAME)
+SECTIONS = (*REPRODUCTION, FIGURES, *PROBING, CLAIMS)
+DEFAULT_SECTIONS = (*REPRODUCTION, FIGURES)
 
 
 #: How the stage timings name the training of each model kind.
@@ -83,12 +93,15 @@ def models_of(module: Any) -> tuple[str, ...]:
     return tuple(getattr(module, "TRAINED_MODELS", ("hierarchy",)))
 
 
+def script(name: str) -> Any:
+    """The script ``analyses/<name>.py`` of the experiment ``name``, imported by name."""
+    return importlib.import_module(f"analyses.{name}")
+
+
 def experiment(name: str) -> Any:
     """The module of a per-seed experiment (``per_seed``, ``section``), or None."""
-    if name in REPRODUCTION:
-        return REPRODUCTION[name]
-    if name in PROBING:
-        return importlib.import_module(f"analyses.{name}")
+    if name in REPRODUCTION or name in PROBING:
+        return script(name)
     return None
 
 
@@ -212,8 +225,8 @@ def run(
         module = experiment(name)
         if module is not None:
             findings.update(module.section(report, frames))
-    if figures.NAME in names:
-        findings.update(figures.section(report, Subject(config, 0, cache)))
+    if FIGURES in names:
+        findings.update(script(FIGURES).section(report, Subject(config, 0, cache)))
     if CLAIMS in names:
         claims_rng = Subject(config, 0, cache).rng("claims")
         findings.update(claims_section(report, findings, claims_rng))

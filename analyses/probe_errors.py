@@ -27,22 +27,20 @@ from scipy import stats
 
 from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
-from mirror_analysis.reproduction.experiments import (
-    PAPER_TABLE1,
-    SIGNS,
+from mirror_analysis.reproduction.error_tables import (
     recognition_error_tables,
-    table1_counts,
     table1_error_tables,
     worst_unit_agreement,
 )
+from mirror_analysis.reproduction.table1 import PAPER_TABLE1, SIGNS, table1_counts
 from mirror_analysis.stats.claims import format_interval
 
 from . import registry
-from .common import Subject
 from .entry import entry_points
 from .probe_lesions import class_lesion_steps
 from .probing import cached_together, probe_config
 from .report import Report
+from .subjects import Subject
 from .table1 import summarise_over_seeds
 
 NAME = "probe_errors"
@@ -172,7 +170,7 @@ def cell_rates(confusion: pd.DataFrame) -> pd.DataFrame:
 def most_failing_values(confusion: pd.DataFrame) -> pd.DataFrame:
     """The per-seed values of the ``table1_most_failing_<word>`` registry entries.
 
-    For each behaviour of :data:`~mirror_analysis.reproduction.experiments.PAPER_TABLE1` and each
+    For each behaviour of :data:`~mirror_analysis.reproduction.table1.PAPER_TABLE1` and each
     seed:
     the errors per 1000 steps at the paper's most failing cell (e.g. 'go': forward, '-'
     wrongly inactive) minus the mean of the other seven (motor unit, sign) cells of that

@@ -23,19 +23,16 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot_rdms
-from mirror_analysis.probing.population import (
-    condition_rdms,
-    cross_decoding,
-    rdm_similarity,
-    subspace_alignment,
-)
+from mirror_analysis.probing.decoding import cross_decoding
+from mirror_analysis.probing.rsa import condition_rdms, rdm_similarity
+from mirror_analysis.probing.subspaces import subspace_alignment
 from mirror_analysis.stats.claims import format_interval
 
 from . import registry
-from .common import Subject
 from .entry import entry_points
 from .probing import cached, probe_config, recording
 from .report import Report
+from .subjects import Subject
 from .table1 import summarise_over_seeds
 
 NAME = "probe_population"

@@ -27,21 +27,20 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis.plots.maps import plot_eta_map, plot_preference_map
-from mirror_analysis.probing.selectivity import (
+from mirror_analysis.probing.selectivity import unit_selectivity
+from mirror_analysis.probing.som_bindings import (
     action_topography,
     behaviour_purity_test,
     som_preferences,
-    som_quality,
-    unit_selectivity,
-    winner_stability,
 )
+from mirror_analysis.probing.som_quality import som_quality, winner_stability
 from mirror_analysis.stats.claims import format_interval
 
 from . import registry
-from .common import Subject
 from .entry import entry_points
 from .probing import cached, probe_config, recording
 from .report import Report
+from .subjects import Subject
 from .table1 import summarise_over_seeds
 
 NAME = "probe_selectivity"

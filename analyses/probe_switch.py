@@ -29,27 +29,31 @@ from mirror_analysis.plots.stimulation import (
     plot_survey_maps,
     plot_switch_curves,
 )
-from mirror_analysis.probing.stimulation import (
-    action_criterion,
-    check_doses,
-    dose_response,
-    electrode_survey,
+from mirror_analysis.probing.f6_switch import (
     exclusive_winners,
-    performance_context,
     preferring_units,
-    resting_context,
-    stimulation,
     switch_margin,
     winner_margin,
+)
+from mirror_analysis.probing.stimulation import (
+    check_doses,
+    performance_context,
+    resting_context,
+    stimulation,
+)
+from mirror_analysis.probing.stimulation_doses import (
+    action_criterion,
+    dose_response,
+    electrode_survey,
 )
 
 from . import registry
 from .closed_loop import max_steps, rollout
-from .common import Subject
 from .entry import entry_points
-from .probe_stimulation import RATE, effect
 from .probing import cached_together, probe_config, recording
 from .report import Report
+from .stimulation_tables import RATE, effect
+from .subjects import Subject
 from .table1 import summarise_over_seeds
 
 NAME = "probe_switch"

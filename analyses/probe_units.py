@@ -31,11 +31,11 @@ from mirror_analysis.probing import classify as C
 from mirror_analysis.stats.claims import interval
 from mirror_analysis.stats.summary import odds_ratio
 
-from .common import Subject
 from .entry import entry_points
 from .probing import probe_config, recording, unit_cells, unit_classes
 from .registry import section_values
 from .report import Report
+from .subjects import Subject
 
 NAME = "probe_units"
 TITLE = "Probing: mirror, canonical, purely motor and visual units of the HM area (F5)"

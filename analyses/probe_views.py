@@ -24,15 +24,15 @@ from mirror_analysis.plots.views import (
     plot_tuning_curves,
 )
 from mirror_analysis.probing import views as V
-from mirror_analysis.probing.classify import CLASSES
 from mirror_analysis.probing.probes import Recording
+from mirror_analysis.probing.unit_classes import CLASSES
 from mirror_analysis.stats.claims import format_interval
 from sim_bullet.geometry import DEFAULT_GEOMETRY
 
-from .common import Subject
 from .entry import entry_points
 from .probing import cached_together, recording, unit_classes
 from .report import Report
+from .subjects import Subject
 from .table1 import summarise_over_seeds
 
 NAME = "probe_views"

@@ -20,7 +20,8 @@ import pandas as pd
 from mirror_analysis.model.encoding import WORDS
 from mirror_analysis.probing.probes import CONDITIONS, Recording, record
 
-from .common import Entry, Subject, cached_frame, cached_frames
+from .entries import Entry, cached_frame, cached_frames
+from .subjects import Subject
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,7 @@ def cached_together(
     compute: Callable[[], dict[str, pd.DataFrame]],
 ) -> dict[str, pd.DataFrame]:
     """Tables ``name_<part>`` computed together by ``compute()`` (keyed by part), cached
-    one by one (see :func:`analyses.common.cached_frames`)."""
+    one by one (see :func:`analyses.entries.cached_frames`)."""
     entries = {p: result_entry(subject, f"{name}-{p}") for p in parts}
     frames = cached_frames(entries, compute)
     return {f"{name}_{p}": frame for p, frame in frames.items()}
@@ -169,7 +170,7 @@ def recording(subject: Subject) -> Recording:
 
 def unit_cells(subject: Subject) -> pd.DataFrame:
     """Every HM unit tested in every behaviour x action cell of every condition."""
-    from mirror_analysis.probing.classify import cell_modulation
+    from mirror_analysis.probing.modulation import cell_modulation
 
     return cached(subject, "probe-cells", lambda: cell_modulation(recording(subject)))
 
@@ -178,11 +179,8 @@ def unit_classes(subject: Subject) -> pd.DataFrame:
     """The HM units' classes under the field's definitions (``definition == 'field'``:
     mirror / canonical / purely_motor / visual / unmodulated) and, for comparison, under
     the previous pooled ones (``'previous'``), with the motor field columns."""
-    from mirror_analysis.probing.classify import (
-        classify_pooled,
-        classify_units,
-        motor_receptive_fields,
-    )
+    from mirror_analysis.probing.motor_fields import motor_receptive_fields
+    from mirror_analysis.probing.unit_classes import classify_pooled, classify_units
 
     cfg = probe_config(subject)
 
@@ -199,7 +197,7 @@ def unit_classes(subject: Subject) -> pd.DataFrame:
 
 def class_units(subject: Subject, cls: str) -> np.ndarray:
     """Flat indices of the subject's HM units of class ``cls`` (the field's definitions)."""
-    from mirror_analysis.probing.classify import CLASSES
+    from mirror_analysis.probing.unit_classes import CLASSES
 
     if cls not in CLASSES:
         raise ValueError(f"unknown unit class {cls!r}; expected one of {CLASSES}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import pandas as pd
 
 from mirror_analysis.plots import plot_confusion
-from mirror_analysis.reproduction.experiments import (
+from mirror_analysis.reproduction.recognition import (
     accuracy_by_step,
     confusion,
     confusion_wide,
@@ -18,9 +18,10 @@ from mirror_analysis.reproduction.experiments import (
     recognition_steps,
 )
 
-from .common import Subject, cached_frame
+from .entries import cached_frame
 from .entry import entry_points
 from .report import Report
+from .subjects import Subject
 from .table1 import summarise_over_seeds
 
 NAME = "recognition"

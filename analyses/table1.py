@@ -16,14 +16,15 @@ import pandas as pd
 
 from mirror_analysis.model.encoding import WORDS
 from mirror_analysis.plots.table1 import plot_table1_summary
-from mirror_analysis.reproduction.experiments import format_table1, table1_counts, table1_protocol
+from mirror_analysis.reproduction.table1 import format_table1, table1_counts, table1_protocol
 from mirror_analysis.stats.claims import interval
 from mirror_analysis.stats.summary import SUMMARY_COLUMNS, summarise
 from sim_bullet.placements import COLUMNS, PLACEMENTS, place
 
-from .common import Subject, cached_frame
+from .entries import cached_frame
 from .entry import entry_points
 from .report import Report
+from .subjects import Subject
 
 NAME = "table1"
 TITLE = "Performance: Table 1"

@@ -20,7 +20,7 @@ import pandas as pd
 
 from mirror_analysis.model.encoding import WORDS
 from mirror_analysis.plots.table1 import plot_table1_readings
-from mirror_analysis.reproduction.experiments import (
+from mirror_analysis.reproduction.table1 import (
     PAPER_TABLE1,
     mean_worst_unit,
     table1_counts,
@@ -29,9 +29,11 @@ from mirror_analysis.reproduction.experiments import (
 from sim_bullet.placements import PLACEMENTS
 
 from . import table1
-from .common import LITERAL_SIGMA_KNOTS, Subject, cached_frame
+from .common import LITERAL_SIGMA_KNOTS
+from .entries import cached_frame
 from .entry import entry_points
 from .report import Report
+from .subjects import Subject
 from .table1 import summarise_over_seeds
 
 NAME = "table1_readings"
@@ -58,7 +60,7 @@ READINGS: dict[str, str] = {
 PAPER_ORDER = tuple(sorted(PAPER_TABLE1, key=lambda w: PAPER_TABLE1[w][0]))
 
 
-#: The model kinds this experiment uses (``analyses.common.MODEL_KINDS``; trained before it
+#: The model kinds this experiment uses (``analyses.subjects.MODEL_KINDS``; trained before it
 #: runs).
 TRAINED_MODELS = ("hierarchy", "hierarchy-literal-som")
 

@@ -7,9 +7,10 @@ import pandas as pd
 
 from mirror_analysis.stats.summary import summarise
 
-from .common import Subject, cached_frame
+from .entries import cached_frame
 from .entry import entry_points
 from .report import Report
+from .subjects import Subject
 
 NAME = "training"
 TITLE = "Training"

@@ -24,7 +24,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from unittest import mock
 
-from analyses import common, pipeline
+from analyses import common, entries, pipeline
 from analyses.common import reproduce_config
 from sim_bullet import _cache, demonstrations, docking
 
@@ -40,7 +40,7 @@ def integrity_checks(on: bool) -> Iterator[None]:
         yield
         return
     with contextlib.ExitStack() as stack:
-        for module in (common, demonstrations, docking):
+        for module in (entries, demonstrations, docking):
             stack.enter_context(mock.patch.object(module, "read_entry", unchecked_read_entry))
         yield
 

@@ -54,10 +54,12 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
 
-    from analyses.common import Subject, reproduce_config
+    from analyses.common import reproduce_config
     from analyses.export import blocks, step_seconds
     from analyses.probing import unit_classes
-    from mirror_analysis.probing.nwb import read_nwb, write_nwb
+    from analyses.subjects import Subject
+    from mirror_analysis.probing.nwb import write_nwb
+    from mirror_analysis.probing.probes import read_nwb
 
     subject = Subject(reproduce_config("paper"), 0, args.cache_dir, progress=False)
     t0 = time.perf_counter()

@@ -14,14 +14,9 @@ from .demonstrations import (
     record_demonstrations,
     write_demonstrations,
 )
-from .docking import (
-    DockingConfig,
-    DockingPolicy,
-    ScriptedDocking,
-    load_or_train_docking,
-    train_docking,
-)
-from .embodiment import BulletEmbodiment
+from .docking import DockingPolicy, ScriptedDocking, load_or_train_docking, train_docking
+from .docking_task import DockingConfig
+from .embodiment import BulletEmbodiment, KinematicTwin
 from .geometry import (
     DEFAULT_GEOMETRY,
     WALLS,
@@ -31,7 +26,6 @@ from .geometry import (
     vision_frame,
     wall_frame,
 )
-from .kinematics import KinematicTwin
 from .plotting import plot_trajectories
 from .teacher import Teacher, TeacherConfig, sample_start_state, teacher_action
 from .vocabulary import ACTIONS, BEHAVIOURS, State, wrap_angle

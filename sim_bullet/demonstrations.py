@@ -33,8 +33,8 @@ from ._cache import (
 )
 from .arena import Arena, ArenaConfig
 from .docking import DOCKING_SCHEMA, DockingPolicy, load_or_train_docking
+from .embodiment import KinematicTwin
 from .geometry import vision_frame_unchecked
-from .kinematics import KinematicTwin
 from .teacher import TEACHER_SCHEMA, Teacher, TeacherConfig
 from .vocabulary import ACTION_INDEX, ACTIONS, BEHAVIOURS, SITUATION_COLUMNS
 from .workers import cap_workers, process_map

@@ -1,4 +1,9 @@
-"""Embodiment protocol backed by the PyBullet arena (see also :class:`KinematicTwin`).
+"""The embodiment protocol and its two backends: the PyBullet arena and the kinematic twin.
+
+:class:`BulletEmbodiment` drives the PyBullet :class:`~sim_bullet.arena.Arena`;
+:class:`KinematicTwin` applies the exact DESIGN kinematics
+(:func:`~sim_bullet.kinematics.kinematic_step`, no physics). Both share the behaviour context
+of their vision frame (:class:`BehaviourContext`).
 
 The protocol (structural, used by ``mirror_analysis`` without importing this package):
 ``reset(state)``, ``apply(action)``, ``state``, ``vision_frame(state=None)``,
@@ -8,9 +13,13 @@ with the constructor argument ``behaviour`` or :meth:`set_behaviour`.
 
 from __future__ import annotations
 
+import math
+
 from .arena import Arena, ArenaConfig
-from .geometry import DEFAULT_GEOMETRY, ArenaGeometry, vision_frame
-from .vocabulary import State, check_behaviour
+from .geometry import DEFAULT_GEOMETRY, ArenaGeometry, check_free, vision_frame
+from .kinematics import NOMINAL_STEP, NOMINAL_TURN, kinematic_step
+from .teacher import teacher_action
+from .vocabulary import State, check_action, check_behaviour
 
 
 class BehaviourContext:
@@ -85,8 +94,6 @@ class BulletEmbodiment:
 
     def teacher_action(self, behaviour: str, state: object | None = None) -> str:
         """The teacher's action for ``behaviour`` in ``state`` (default: current state)."""
-        from .teacher import teacher_action
-
         return teacher_action(self.arena.state if state is None else state, behaviour)
 
     def close(self) -> None:
@@ -99,3 +106,88 @@ class BulletEmbodiment:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class KinematicTwin:
+    """Embodiment protocol backed by the exact DESIGN kinematics (no physics).
+
+    Parameters
+    ----------
+    behaviour : str or None
+        Behaviour context of :meth:`vision_frame` (None or 'go': nearest wall; 'pick'/'lift':
+        front wall). Change it with :meth:`set_behaviour`.
+    geometry : ArenaGeometry
+        The arena (shared with the PyBullet arena).
+    state : State, optional
+        Initial state (default: the middle of the arena facing the front wall).
+    """
+
+    def __init__(
+        self,
+        behaviour: str | None = None,
+        geometry: ArenaGeometry = DEFAULT_GEOMETRY,
+        state: object | None = None,
+        step: float = NOMINAL_STEP,
+        turn: float = NOMINAL_TURN,
+    ) -> None:
+        self.geometry = geometry
+        self.step_size = float(step)
+        self.turn_size = float(turn)
+        self._ctx = BehaviourContext(behaviour, geometry)
+        self._state = check_free(
+            state if state is not None else State(geometry.depth / 2, 0.0, 0.0), geometry
+        )
+        self.collided = False
+
+    @property
+    def behaviour(self) -> str | None:
+        """Current behaviour context of the vision frame."""
+        return self._ctx.behaviour
+
+    def set_behaviour(self, behaviour: str | None) -> None:
+        """Set the behaviour context (validated) used by :meth:`vision_frame`."""
+        self._ctx.set(behaviour)
+
+    def reset(self, state: object) -> State:
+        """Place the robot exactly at ``state`` (must be in the free space)."""
+        self._state = check_free(state, self.geometry)
+        self.collided = False
+        return self._state
+
+    def apply(self, action: str) -> State:
+        """One control step; sets :attr:`collided` when the move was cut short."""
+        check_action(action)
+        self._state, self.collided = kinematic_step(
+            self._state, action, self.geometry, self.step_size, self.turn_size
+        )
+        return self._state
+
+    @property
+    def state(self) -> State:
+        """Current state."""
+        return self._state
+
+    def vision_frame(self, state: object | None = None) -> tuple[float, float, float]:
+        """Vision frame of ``state`` (default: current) for the current behaviour."""
+        return self._ctx.vision_frame(self._state if state is None else state)
+
+    def teacher_action(self, behaviour: str, state: object | None = None) -> str:
+        """The teacher's action for ``behaviour`` in ``state`` (default: current state)."""
+        return teacher_action(self._state if state is None else state, behaviour)
+
+    def close(self) -> None:
+        """No resources to free (symmetry with :class:`BulletEmbodiment`)."""
+
+    def __enter__(self) -> KinematicTwin:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return f"KinematicTwin(state={tuple(self._state)!r}, behaviour={self.behaviour!r})"
+
+    @staticmethod
+    def distance(a: State, b: State) -> float:
+        """Planar distance between two states (units)."""
+        return math.hypot(a.x - b.x, a.y - b.y)

@@ -34,7 +34,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .docking import DOCKING_START_BOX
+from .docking_task import DOCKING_START_BOX
 from .geometry import DEFAULT_GEOMETRY, ArenaGeometry, is_free, vision_frame
 from .vocabulary import BEHAVIOURS, SITUATION_COLUMNS, State, check_behaviour
 

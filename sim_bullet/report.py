@@ -20,13 +20,9 @@ from dataclasses import replace
 import pandas as pd
 
 from .demonstrations import record_demonstrations
-from .docking import (
-    DockingConfig,
-    ScriptedDocking,
-    evaluate_docking,
-    evaluate_twin,
-    train_docking,
-)
+from .docking import ScriptedDocking, train_docking
+from .docking_evaluation import evaluate_docking, evaluate_twin
+from .docking_task import DockingConfig
 
 #: Column order of the action mix in the docking table.
 MIX_ORDER: tuple[str, ...] = ("forward", "right", "left", "backward")

@@ -29,14 +29,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .docking import (
-    DOCKING_START_BOX,
-    DockingConfig,
-    DockingPolicy,
-    ScriptedDocking,
-    load_or_train_docking,
-    sample_docking_starts,
-)
+from .docking import DockingPolicy, ScriptedDocking, load_or_train_docking
+from .docking_task import DOCKING_START_BOX, DockingConfig, sample_docking_starts
 from .geometry import (
     DEFAULT_GEOMETRY,
     ArenaGeometry,
@@ -93,7 +87,7 @@ class TeacherConfig:
         (the authors' 20 + U{0..9}); see :meth:`Teacher.first_lift_steps`.
     pick_zone_x, pick_zone_half_y : float
         The box x < pick_zone_x, |y| < pick_zone_half_y from which the docking starts are
-        drawn (:func:`~sim_bullet.docking.sample_docking_starts`: x ~ U[0, 16),
+        drawn (:func:`~sim_bullet.docking_task.sample_docking_starts`: x ~ U[0, 16),
         y ~ U[-12, 12)); part of the pick zone (:meth:`Teacher.in_pick_zone`).
     go_end : {'auto', 'pick_zone', 'leave_front'}
         End condition of 'go'. 'pick_zone' (works in both continuity modes): 'go' ends when
@@ -434,7 +428,7 @@ class Teacher:
 
         'go': uniform over the robot's free space outside the pick zone (with
         ``go_end='leave_front'``: inside the front wall's region); 'pick': a docking start
-        (:func:`~sim_bullet.docking.sample_docking_starts`, the authors' placement); 'lift':
+        (:func:`~sim_bullet.docking_task.sample_docking_starts`, the authors' placement); 'lift':
         a docked pose (x in [2.5, 3), |y| < 4, |phi| < 0.5).
         """
         b = check_behaviour(behaviour)

@@ -17,7 +17,8 @@ import pytest
 
 import mirror_analysis
 from analyses import cache as cache_cmd
-from analyses.common import RESULTS_SCHEMA, Entry, cached_frame, check_cache, code_schemas
+from analyses.common import RESULTS_SCHEMA, check_cache, code_schemas
+from analyses.entries import Entry, cached_frame
 from mirror_analysis import cli
 from sim_bullet._cache import write_entry
 
@@ -143,6 +144,8 @@ def _count(by_kind: pd.DataFrame, kind: str, status: str) -> int:
 
 
 def test_temporary_names_carry_the_writer_pid():
+    from analyses import cache_scan as cache_cmd
+
     assert cache_cmd.parse_temporary(".demos-ab.parquet.123.k3j4h5g6.tmp") == (
         "demos-ab.parquet",
         123,

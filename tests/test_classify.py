@@ -423,8 +423,9 @@ def test_plots_return_figures(classes, built):
 
 def test_probe_units_experiment_end_to_end(built, tmp_path):
     from analyses import probe_units
-    from analyses.common import INPUT_NAMES, Subject, reproduce_config
+    from analyses.common import reproduce_config
     from analyses.report import Report
+    from analyses.subjects import INPUT_NAMES, Subject
 
     net, rec = built
     frames = {}

@@ -16,14 +16,14 @@ from matplotlib.figure import Figure
 
 from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
-from mirror_analysis.reproduction.experiments import (
+from mirror_analysis.reproduction.error_tables import (
     action_confusion,
-    confusion,
     recognition_error_tables,
-    table1_counts,
     table1_error_tables,
     worst_unit_agreement,
 )
+from mirror_analysis.reproduction.recognition import confusion
+from mirror_analysis.reproduction.table1 import table1_counts
 from mirror_analysis.stats.summary import summarise
 
 HAND = hand_table1_steps()
@@ -288,7 +288,7 @@ def test_probe_errors_section_tables_and_claim_values(tmp_path):
     from analyses.report import Report
     from mirror_analysis import MirrorNetwork
     from mirror_analysis.probing import lesions as L
-    from mirror_analysis.reproduction.experiments import PAPER_TABLE1, states_from_demonstrations
+    from mirror_analysis.reproduction.table1 import PAPER_TABLE1, states_from_demonstrations
 
     train, test = toy_pair(7, 300)
     states = states_from_demonstrations(test, 60, np.random.default_rng(0))

@@ -11,24 +11,26 @@ from conftest import hand_table1_steps, table1_steps, tiny_network_config, toy_p
 
 from mirror_analysis import MirrorNetwork
 from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_vision
-from mirror_analysis.reproduction.experiments import (
-    PAPER_TABLE1,
+from mirror_analysis.reproduction.activations import activation_frames
+from mirror_analysis.reproduction.recognition import (
     accuracy_by_step,
-    activation_frames,
     behaviour_step,
     confusion,
     confusion_wide,
+    recognition_accuracy,
+    recognition_steps,
+)
+from mirror_analysis.reproduction.table1 import (
+    PAPER_TABLE1,
     count_column,
     format_table1,
     mean_worst_unit,
-    recognition_accuracy,
-    recognition_steps,
     states_from_demonstrations,
     table1_counts,
     table1_long,
     table1_protocol,
-    word_sensitivity,
 )
+from mirror_analysis.reproduction.word_sensitivity import word_sensitivity
 
 TINY = tiny_network_config()
 

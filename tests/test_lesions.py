@@ -24,8 +24,8 @@ from mirror_analysis.plots.lesions import (
     plot_field_lesions,
 )
 from mirror_analysis.probing import lesions as L
-from mirror_analysis.probing.classify import motor_receptive_fields
-from mirror_analysis.reproduction.experiments import states_from_demonstrations
+from mirror_analysis.probing.motor_fields import motor_receptive_fields
+from mirror_analysis.reproduction.table1 import states_from_demonstrations
 
 
 @pytest.fixture(scope="module")

@@ -12,21 +12,22 @@ from conftest import tiny_network_config, toy_pair
 from mirror_analysis import MirrorNetwork, NetworkConfig
 from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_motor, encode_vision, encode_word
 from mirror_analysis.model.modelfile import ModelFileError
-from mirror_analysis.reproduction.experiments import (
-    recognition_steps,
-    states_from_demonstrations,
-    table1_counts,
-    table1_protocol,
-)
-from mirror_analysis.reproduction.onestep import (
-    OneStepHM,
-    OneStepSOM,
+from mirror_analysis.reproduction.language_bias import (
     language_bias,
     language_bias_summary,
+    word_motor_effect,
+)
+from mirror_analysis.reproduction.onestep import OneStepHM, OneStepSOM
+from mirror_analysis.reproduction.recognition import recognition_steps
+from mirror_analysis.reproduction.separate_units import (
     situation_labels,
     training_winners,
     units_per_word_situation,
-    word_motor_effect,
+)
+from mirror_analysis.reproduction.table1 import (
+    states_from_demonstrations,
+    table1_counts,
+    table1_protocol,
 )
 
 TINY = tiny_network_config()

@@ -24,7 +24,9 @@ from conftest import tiny_reproduce_config
 
 import sim_bullet.demonstrations as demonstrations
 from analyses import common, pipeline, table1
-from analyses.common import Entry, ReproduceConfig, Subject, cached_frame, cached_model
+from analyses.common import ReproduceConfig
+from analyses.entries import Entry, cached_frame, cached_model
+from analyses.subjects import Subject
 from mirror_analysis import MirrorNetwork, NetworkConfig
 from mirror_analysis.model.modelfile import write_model_file
 from sim_bullet._cache import read_entry, sidecar_path, write_entry

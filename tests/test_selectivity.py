@@ -17,17 +17,18 @@ from mirror_analysis import MirrorNetwork
 from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.maps import plot_eta_map, plot_preference_map
 from mirror_analysis.probing.probes import Recording, record
+from mirror_analysis.probing.responses import step_labels
 from mirror_analysis.probing.selectivity import (
-    action_topography,
     anova_by_label,
-    behaviour_purity_test,
     episode_label_means,
-    som_preferences,
-    som_quality,
-    step_labels,
     unit_selectivity,
-    winner_stability,
 )
+from mirror_analysis.probing.som_bindings import (
+    action_topography,
+    behaviour_purity_test,
+    som_preferences,
+)
+from mirror_analysis.probing.som_quality import som_quality, winner_stability
 
 BASE = 1.0 / 65.0
 

@@ -10,20 +10,16 @@ import numpy as np
 import pytest
 
 from sim_bullet import State
-from sim_bullet.docking import (
+from sim_bullet.docking import DockingPolicy, ScriptedDocking, load_or_train_docking, train_docking
+from sim_bullet.docking_evaluation import evaluate_docking, evaluate_twin
+from sim_bullet.docking_task import (
     DockingConfig,
-    DockingPolicy,
     PlaceCode,
-    ScriptedDocking,
     batch_step,
     docking_reward,
-    evaluate_docking,
-    evaluate_twin,
     heading_slice,
     in_view_batch,
-    load_or_train_docking,
     sample_docking_starts,
-    train_docking,
     view_position_batch,
 )
 from sim_bullet.geometry import (

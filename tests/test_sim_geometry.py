@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from sim_bullet import ACTIONS, BEHAVIOURS, DEFAULT_GEOMETRY, State, nearest_wall, vision_frame
+from sim_bullet.embodiment import KinematicTwin
 from sim_bullet.geometry import (
     ArenaGeometry,
     check_free,
@@ -16,7 +17,7 @@ from sim_bullet.geometry import (
     target_polar,
     wall_frame,
 )
-from sim_bullet.kinematics import KinematicTwin, kinematic_step
+from sim_bullet.kinematics import kinematic_step
 from sim_bullet.vocabulary import as_state, check_action, check_behaviour, wrap_angle
 
 G = DEFAULT_GEOMETRY

@@ -89,7 +89,7 @@ def _path_lines(ax) -> dict[str, list]:
 
 
 def test_behaviour_trajectories_show_both_agents_in_each_panel() -> None:
-    from sim_bullet.plotting import plot_behaviour_trajectories
+    from sim_bullet.episode_plots import plot_behaviour_trajectories
 
     data = _trajectories()
     outcomes = pd.DataFrame(
@@ -133,7 +133,7 @@ def test_behaviour_trajectories_show_both_agents_in_each_panel() -> None:
 
 
 def test_go_episode_figure_draws_the_robot_and_both_paths() -> None:
-    from sim_bullet.plotting import plot_go_episode
+    from sim_bullet.episode_plots import plot_go_episode
 
     data = _trajectories()
     one = data[(data["behaviour"] == "go") & (data["episode"] == 0)]
@@ -160,7 +160,7 @@ def test_go_episode_figure_draws_the_robot_and_both_paths() -> None:
 
 
 def test_trajectory_figures_reject_bad_input() -> None:
-    from sim_bullet.plotting import plot_behaviour_trajectories, plot_go_episode
+    from sim_bullet.episode_plots import plot_behaviour_trajectories, plot_go_episode
 
     data = _trajectories()
     with pytest.raises(ValueError, match=r"lacks columns \['agent'\]"):

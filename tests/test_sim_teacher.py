@@ -21,7 +21,8 @@ from sim_bullet import (
     sample_start_state,
     teacher_action,
 )
-from sim_bullet.docking import docking_cache_paths, evaluate_twin
+from sim_bullet.docking import docking_cache_paths
+from sim_bullet.docking_evaluation import evaluate_twin
 from sim_bullet.geometry import DEFAULT_GEOMETRY, is_free, target_in_view, wall_frame
 
 
@@ -452,7 +453,7 @@ def test_teacher_config_validation() -> None:
 @pytest.mark.slow
 def test_docking_success_200_starts_in_pybullet(teacher: Teacher) -> None:
     """The issue's figure: >= 90 % docked from 200 of the authors' docking starts."""
-    from sim_bullet.docking import evaluate_docking
+    from sim_bullet.docking_evaluation import evaluate_docking
 
     res = evaluate_docking(teacher.docking, n=200, seed=1, backend="bullet")
     assert res["success_rate"] >= 0.9

@@ -17,8 +17,8 @@ Both return every intermediate activation, batch-first, for the probing toolkit.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass, fields
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,12 +26,12 @@ import pandas as pd
 
 from mirror_analysis._validation import (
     NotFittedError,
-    as_batch,
     as_float_array,
     check_fitted,
     check_table,
 )
 from mirror_analysis._version import __version__
+from mirror_analysis.model import passes
 from mirror_analysis.model.config import CodeConfig, NetworkConfig
 from mirror_analysis.model.encoding import (
     ACTIONS,
@@ -39,9 +39,6 @@ from mirror_analysis.model.encoding import (
     encode_motor,
     encode_vision,
     encode_word,
-    language_rows,
-    motor_rows,
-    word_distances,
 )
 from mirror_analysis.model.hm import HMArea
 from mirror_analysis.model.layout import InputLayout
@@ -51,16 +48,12 @@ from mirror_analysis.model.modelfile import (
     read_model_file,
     write_model_file,
 )
+from mirror_analysis.model.passes import Hook, Performance, Recognition
 from mirror_analysis.model.perturb import Perturbation, PerturbationSet
 from mirror_analysis.model.som import SOMArea
 
 MODEL_FORMAT = "mirror-analysis/MirrorNetwork"
 DEMONSTRATION_COLUMNS = ("vision_x", "vision_y", "vision_phi", "action", "behaviour")
-
-
-def _readonly(arr: np.ndarray) -> np.ndarray:
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True)
@@ -142,55 +135,6 @@ def check_demonstrations(
                 f"{what} column 'direction_change' holds {bad!r}; expected true or false"
             )
     return table
-
-
-@dataclass(frozen=True)
-class Recognition:
-    """Every activation of a recognition pass (batch-first; 1-D input gives 1-D fields).
-
-    Fields: ``hm_r`` HM activation; ``som_distance`` distance of every SOM unit;
-    ``som_winner``; ``language`` the winner's language weights; ``word_distance`` distance
-    of that to each of ``WORDS``; ``word`` the recognised word.
-    """
-
-    hm_r: np.ndarray
-    som_distance: np.ndarray
-    som_winner: np.ndarray
-    language: np.ndarray
-    word_distance: np.ndarray
-    word: np.ndarray
-
-
-@dataclass(frozen=True)
-class Performance:
-    """Every activation of a performance pass (batch-first; 1-D input gives 1-D fields).
-
-    Fields: ``hm_r1`` step-1 HM activation from vision alone; ``som_distance``;
-    ``som_winner``; ``hm_r2`` step-2 HM activation (the winner's HM weights);
-    ``reconstruction`` ``W_td r2`` over all of ``z``; ``motor`` its motor rows; ``action``
-    the most active motor unit.
-    """
-
-    hm_r1: np.ndarray
-    som_distance: np.ndarray
-    som_winner: np.ndarray
-    hm_r2: np.ndarray
-    reconstruction: np.ndarray
-    motor: np.ndarray
-    action: np.ndarray
-
-
-def _finish(cls: type, single: bool, **values: np.ndarray):
-    out = {}
-    for f in fields(cls):
-        v = np.asarray(values[f.name])
-        if not single:
-            out[f.name] = _readonly(v)
-        elif v.ndim > 1:
-            out[f.name] = _readonly(v[0].copy())
-        else:
-            out[f.name] = v[0].item() if v.dtype != object else v[0]
-    return cls(**out)
 
 
 class MirrorNetwork:
@@ -414,71 +358,36 @@ class MirrorNetwork:
         }
         return PerturbationSet(perturbations, sizes)
 
-    def _hm_response(
-        self, at: PerturbationSet, site: str, z: np.ndarray | None, r: np.ndarray | None = None
-    ) -> np.ndarray:
-        """The HM activation at ``site`` with its injected currents, before the other modes.
-
-        From the input ``z`` (``r = f(W_bu z + current)``), or, for the step-2 activation
-        ``r`` that has no explicit net input, ``f(f^-1(r) + current)`` on the driven units
-        (:mod:`mirror_analysis.model.perturb`). Without a current this is the unperturbed pass.
-        """
-        injected = at.current(site)
-        if r is None:
-            if injected is None:
-                return self.hm.infer(z)
-            u = self.hm.net_input(z)
-            r = self.hm.transfer(u)
-            cols, current = injected
-            r[:, cols] = self.hm.transfer(u[:, cols] + current.astype(u.dtype))
-            return r
-        if injected is None:
-            return r
-        cols, current = injected
-        r = np.array(r, dtype=self.hm.dtype, copy=True)
-        u = self.hm.inverse_transfer(r[:, cols])
-        r[:, cols] = self.hm.transfer(u + current.astype(u.dtype))
-        return r
-
     def recognise(
         self,
         vision: np.ndarray,
         motor: np.ndarray | str,
         *,
         perturbations: Iterable[Perturbation] = (),
+        hooks: Mapping[str, Hook] | None = None,
+        start: Recognition | None = None,
     ) -> Recognition:
         """Recognition with language omitted: which word does the network report?
 
         ``vision`` is a code ``(96,)`` or ``(n, 96)``; ``motor`` a motor code (or action
         name[s]) for the same rows; ``perturbations`` act at the sites ``HM.r``,
-        ``SOM.distance`` and ``language.top_down`` (:mod:`mirror_analysis.model.perturb`).
+        ``SOM.distance`` and ``language.top_down`` (:mod:`mirror_analysis.model.perturb`);
+        ``hooks`` (stage name -> callable) see or replace a stage's value; ``start`` (an
+        earlier pass of the same inputs) makes the pass compute only what it changes. The
+        pass itself: :mod:`mirror_analysis.model.passes`.
 
         Raises
         ------
         NotFittedError
             If the network is neither trained nor loaded from a trained model.
         """
-        check_fitted(self)
-        v, single = as_batch(vision, "vision", self.layout.n_vision)
-        n = len(v)
-        m = motor_rows(motor, n, self.config.codes)
-        at = self.perturbations(perturbations)
-        r = at("HM.r", self._hm_response(at, "HM.r", np.concatenate([v, m], axis=1)))
-        i = np.concatenate([np.zeros((n, self.layout.n_language), dtype=r.dtype), r], axis=1)
-        dist = at("SOM.distance", self.som.distances(i))
-        winner = np.argmin(dist, axis=1)
-        language = at("language.top_down", self.som.W[winner, self.layout.language])
-        wd = word_distances(language, self.config.codes)
-        word = np.asarray(WORDS, dtype=object)[np.argmin(wd, axis=1)]
-        return _finish(
-            Recognition,
-            single,
-            hm_r=r,
-            som_distance=dist,
-            som_winner=winner,
-            language=language,
-            word_distance=wd,
-            word=word,
+        return passes.recognise(
+            self,
+            vision,
+            motor,
+            perturbations=perturbations,
+            hooks=hooks,
+            start=start,
         )
 
     def perform(
@@ -487,6 +396,8 @@ class MirrorNetwork:
         word: str | list[str] | np.ndarray,
         *,
         perturbations: Iterable[Perturbation] = (),
+        hooks: Mapping[str, Hook] | None = None,
+        start: Performance | None = None,
     ) -> Performance:
         """Performance with motor omitted: which action does a word instruction produce?
 
@@ -495,38 +406,20 @@ class MirrorNetwork:
         ``perturbations`` act at the sites ``HM.r1``, ``SOM.distance``, ``HM.r2`` and
         ``motor.output`` (:mod:`mirror_analysis.model.perturb`). ``reconstruction`` is ``W_td r2``
         of the (perturbed) ``r2``; ``motor`` its motor rows after any motor perturbation.
+        ``hooks`` and ``start`` as in :meth:`recognise`.
 
         Raises
         ------
         NotFittedError
             If the network is neither trained nor loaded from a trained model.
         """
-        check_fitted(self)
-        v, single = as_batch(vision, "vision", self.layout.n_vision)
-        n = len(v)
-        lang = language_rows(word, n, self.config.codes)
-        at = self.perturbations(perturbations)
-        z1 = np.concatenate([v, np.zeros((n, self.layout.n_motor))], axis=1)
-        r1 = at("HM.r1", self._hm_response(at, "HM.r1", z1))
-        dist = self.som.distances(np.concatenate([lang.astype(r1.dtype), r1], axis=1))
-        dist = at("SOM.distance", dist)
-        winner = np.argmin(dist, axis=1)
-        r2 = at(
-            "HM.r2", self._hm_response(at, "HM.r2", None, self.som.W[winner, self.layout.hidden])
-        )
-        recon = self.hm.reconstruct(r2)
-        motor = at("motor.output", recon[:, self.layout.motor])
-        action = np.asarray(ACTIONS, dtype=object)[np.argmax(motor, axis=1)]
-        return _finish(
-            Performance,
-            single,
-            hm_r1=r1,
-            som_distance=dist,
-            som_winner=winner,
-            hm_r2=r2,
-            reconstruction=recon,
-            motor=motor,
-            action=action,
+        return passes.perform(
+            self,
+            vision,
+            word,
+            perturbations=perturbations,
+            hooks=hooks,
+            start=start,
         )
 
     def act(

@@ -23,7 +23,8 @@ Modes:
   ``HM.r2`` the top-down drive has no explicit net input (the paper sets ``r2`` to the SOM
   winner's HM weights), so it is the net input that ``f`` maps to those weights,
   ``f^-1(r2)`` (:meth:`~mirror_analysis.model.hm.HMArea.inverse_transfer`): the driven unit's
-  output becomes ``f(f^-1(r2) + value)``. Currents of several perturbations of one site add.
+  output becomes ``f(f^-1(r2) + value)``. Currents of several perturbations of one site add;
+  a total current of 0 leaves a unit as it is.
 - ``clamp`` sets the units' output to ``value``; ``silence`` sets it to the site's silent
   level (0 for activations; ``+inf`` for SOM distances, i.e. the unit can no longer win);
   ``scale`` multiplies it by ``value``; ``add`` adds ``value`` to the output, after ``f``
@@ -33,6 +34,7 @@ Modes:
 maximum). Currents act first (they change the net input); the other modes act on the
 output, in the order given, so a clamp or a silence overrides a current.
 
+The passes (:mod:`mirror_analysis.model.passes`) apply them at each site, so
 :meth:`MirrorNetwork.recognise`, :meth:`~MirrorNetwork.perform` and
 :meth:`~MirrorNetwork.act` take ``perturbations=``; the weights are never changed.
 :func:`lesion` silences units at every site of an area (a lesion is permanent: it acts in
@@ -212,25 +214,27 @@ class PerturbationSet:
                 x = p.apply(x)
         return x
 
-    def has_current(self, site: str) -> bool:
-        """Whether a current is injected at ``site``."""
-        return any(p.mode == "current" for p in self.by_site.get(site, ()))
-
     def current(self, site: str) -> tuple[np.ndarray, np.ndarray] | None:
         """The driven units of ``site`` and the total current each receives, or None.
 
         Currents add: ``(units, current)``, sorted unique indices and one float64 value each.
+        A unit whose currents add up to 0 is not driven: it keeps its value exactly (at
+        ``HM.r2`` no rounding through ``f^-1`` and ``f``), so a sham stimulation is the
+        unstimulated pass.
         """
         total = np.zeros(self.sizes[site], dtype=np.float64)
-        driven = np.zeros(self.sizes[site], dtype=bool)
         for p in self.by_site.get(site, ()):
             if p.mode == "current":
                 np.add.at(total, p.units, p.value)
-                driven[p.units] = True
-        if not driven.any():
+        units = np.flatnonzero(total)
+        if not units.size:
             return None
-        units = np.flatnonzero(driven)
         return units, total[units]
+
+    def units(self, site: str) -> np.ndarray | None:
+        """Every unit a perturbation of ``site`` names (sorted), or None if there is none."""
+        at = self.by_site.get(site)
+        return None if not at else np.unique(np.concatenate([p.units for p in at]))
 
     def __bool__(self) -> bool:
         return bool(self.by_site)

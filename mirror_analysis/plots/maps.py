@@ -2,7 +2,7 @@
 
 Every function takes its long-form table as ``data`` (one row per unit, with ``row`` and
 ``col``; :func:`mirror_analysis.probing.selectivity.unit_selectivity` or
-:func:`~mirror_analysis.probing.selectivity.som_preferences`), draws one panel per value of
+:func:`~mirror_analysis.probing.som_bindings.som_preferences`), draws one panel per value of
 ``facet`` and returns a :class:`matplotlib.figure.Figure` without showing it.
 """
 
@@ -62,7 +62,7 @@ def plot_preference_map(
         Long-form per-unit table of one area. With a ``label`` column (a
         :func:`~mirror_analysis.probing.selectivity.unit_selectivity` table) the rows of ``label``
         are drawn with ``preferred='preferred'`` and ``strength='preference_index'``; for a
-        :func:`~mirror_analysis.probing.selectivity.som_preferences` table the defaults are
+        :func:`~mirror_analysis.probing.som_bindings.som_preferences` table the defaults are
         ``preferred_<label>`` and ``<label>_index``.
     label
         ``'behaviour'`` (colours of WORDS) or ``'action'`` (colours of ACTIONS).

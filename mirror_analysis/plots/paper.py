@@ -30,7 +30,7 @@ from mirror_analysis.model.encoding import (
     word_patterns,
 )
 from mirror_analysis.model.layout import N_PHONEME_FEATURES, N_PHONEME_ROWS
-from mirror_analysis.reproduction.experiments import PAPER_TABLE1
+from mirror_analysis.reproduction.table1 import PAPER_TABLE1
 from mirror_analysis.stats.summary import summarise
 
 CMAP = "Greys"
@@ -218,7 +218,7 @@ def plot_table1(
     """Table 1 across seeds: mean errors per behaviour, 95 % t interval, paper as markers.
 
     ``data`` is long form with ``behaviour`` and ``value`` (one row per seed, e.g.
-    :func:`~mirror_analysis.reproduction.experiments.table1_counts` with ``by=['seed']``). If it
+    :func:`~mirror_analysis.reproduction.table1.table1_counts` with ``by=['seed']``). If it
     has a
     ``steps`` column and ``per_steps`` is set, errors are rescaled to that many steps,
     the paper's unit. Single-seed behaviours get no error bar.

@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 
 from mirror_analysis._validation import check_table
 from mirror_analysis.model.encoding import WORDS
-from mirror_analysis.reproduction.experiments import PAPER_TABLE1
+from mirror_analysis.reproduction.table1 import PAPER_TABLE1
 from mirror_analysis.stats.claims import interval
 from mirror_analysis.stats.summary import summarise
 
@@ -88,7 +88,7 @@ def plot_table1_readings(
     the paper's figures as markers.
 
     ``data`` is long form with ``behaviour``, ``hue`` and ``value``, one row per seed (e.g.
-    :func:`~mirror_analysis.reproduction.experiments.table1_counts` with
+    :func:`~mirror_analysis.reproduction.table1.table1_counts` with
     ``by=['reading', 'seed']``). If
     it has a ``steps`` column and ``per_steps`` is set, errors are rescaled to that many
     steps (the paper's unit). ``order`` fixes the order of the ``hue`` levels (default: as

@@ -27,11 +27,11 @@ from mirror_analysis.model.encoding import WORDS
 from mirror_analysis.plots.maps import ACTION_COLOURS, BEHAVIOUR_COLOURS, _one_seed
 from mirror_analysis.plots.paper import CMAP
 from mirror_analysis.plots.units import CLASS_COLOURS
-from mirror_analysis.probing.classify import CLASSES
-from mirror_analysis.probing.views import ALL
+from mirror_analysis.probing.unit_classes import CLASSES
+from mirror_analysis.probing.view_frames import ALL
 from mirror_analysis.stats.summary import summarise
 
-#: Colour of the whole population (:data:`mirror_analysis.probing.views.ALL`).
+#: Colour of the whole population (:data:`mirror_analysis.probing.view_frames.ALL`).
 ALL_COLOUR = "0.15"
 #: Line styles of the conditions in trajectories and tuning curves.
 CONDITION_STYLES = {"observation": "-", "execution": "--", "vision_only": ":"}
@@ -84,10 +84,10 @@ def plot_time_courses(
 ) -> Figure:
     """Event-aligned time courses: one panel per (event, population), one line per condition.
 
-    ``data`` is :func:`mirror_analysis.probing.views.time_courses` output; ``behaviour`` chooses the
-    episodes' behaviour (:data:`~mirror_analysis.probing.views.ALL`: every one). Lines are means
-    over
-    seeds, bands 95 % intervals over seeds; the dotted line marks the event (lag 0).
+    ``data`` is :func:`mirror_analysis.probing.time_courses.time_courses` output; ``behaviour``
+    chooses the episodes' behaviour (:data:`~mirror_analysis.probing.view_frames.ALL`: every
+    one). Lines are means over seeds, bands 95 % intervals over seeds; the dotted line marks
+    the event (lag 0).
     """
     need = ["event", "behaviour", "condition", "cls", "lag"]
     frame = check_table(data, need)
@@ -134,10 +134,10 @@ def plot_raster(
 ) -> Figure:
     """Unit x step heatmaps of one seed, one panel per condition (strong = dark).
 
-    ``data`` is :func:`mirror_analysis.probing.views.unit_raster` output (rows: units in their
+    ``data`` is :func:`mirror_analysis.probing.rasters.unit_raster` output (rows: units in their
     ``order``, with a strip of their class and of their preferred label at the left) or
-    :func:`mirror_analysis.probing.views.class_raster` output (rows: class populations). Columns
-    are steps; thin lines separate episodes, labelled with their behaviour.
+    :func:`mirror_analysis.probing.rasters.class_raster` output (rows: class populations).
+    Columns are steps; thin lines separate episodes, labelled with their behaviour.
     """
     frame = _one_seed(check_table(data, ["condition", "order", "t", "episode", "value"]), seed)
     conditions = _present(frame["condition"], ("observation", "execution"))
@@ -201,8 +201,8 @@ def plot_trajectories(
 ) -> Figure:
     """Mean population trajectories of one seed in its shared PC plane, one panel per area.
 
-    ``data`` is :func:`mirror_analysis.probing.views.population_trajectories` output: one colour
-    per behaviour, one line style per condition (observation solid, execution dashed); a
+    ``data`` is :func:`mirror_analysis.probing.time_courses.population_trajectories` output:
+    one colour per behaviour, one line style per condition (observation solid, execution dashed); a
     dot marks the onset (step 0), a cross the last step drawn.
     """
     need = ["area", "condition", "behaviour", "step", "component", "value"]
@@ -247,7 +247,7 @@ def plot_trajectories(
 def plot_tuning_curves(data: pd.DataFrame, *, hue: str | None = None) -> Figure:
     """Tuning curves: one panel per (condition, feature), one line per ``hue``.
 
-    ``data`` is :func:`mirror_analysis.probing.views.tuning_curves` output (``hue`` default
+    ``data`` is :func:`mirror_analysis.probing.tuning.tuning_curves` output (``hue`` default
     ``'unit'``) or class means of it (a ``cls`` column; ``hue`` default ``'cls'``), with
     ``centre`` the bin centres. Lines are means over seeds, bands 95 % intervals over seeds.
     """
@@ -298,8 +298,8 @@ def plot_observation_execution(
 ) -> Figure:
     """Each unit's observation response against its execution response, by class.
 
-    ``data`` is :func:`mirror_analysis.probing.views.observation_execution` output; ``x`` and ``y``
-    name two of its tests. Dots are units (of every seed, or of ``seeds``), coloured by
+    ``data`` is :func:`mirror_analysis.probing.tuning.observation_execution` output; ``x`` and
+    ``y`` name two of its tests. Dots are units (of every seed, or of ``seeds``), coloured by
     class; dashed lines mark zero and the diagonal.
     """
     frame = check_table(data, ["test", "unit", "value"])

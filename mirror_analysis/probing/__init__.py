@@ -8,8 +8,10 @@
 - :mod:`~mirror_analysis.probing.views`: time-resolved views (tuning, time courses).
 - :mod:`~mirror_analysis.probing.stimulation`: electrode-like stimulation.
 - :mod:`~mirror_analysis.probing.lesions`: ablations and their deficits.
-- :mod:`~mirror_analysis.probing.export` and :mod:`~mirror_analysis.probing.nwb`: recordings
-  in the field's formats (xarray, Parquet, NWB).
+- :mod:`~mirror_analysis.probing.conditions`: the conditions and what each can record.
+- :mod:`~mirror_analysis.probing.export`, :mod:`~mirror_analysis.probing.nwb` and
+  :mod:`~mirror_analysis.probing.nwb_read`: recordings in the field's formats (xarray,
+  Parquet, NWB).
 
 Every probe and perturbation runs through the model's one definition of the passes
 (:mod:`mirror_analysis.model.passes`); the weights are never changed.

@@ -4,15 +4,21 @@ A :class:`~mirror_analysis.probing.probes.Recording` leaves the toolkit as
 
 - a long-form table (:meth:`~mirror_analysis.probing.probes.Recording.to_frame`, Parquet with
   :meth:`~mirror_analysis.probing.probes.Recording.to_parquet`, read back exactly by
-  :func:`read_parquet`);
+  :meth:`~mirror_analysis.probing.probes.Recording.from_parquet` from the parts
+  :func:`read_parquet_parts` reads);
 - a labelled ``xarray.Dataset`` (:func:`to_xarray`);
-- an NWB 2 file (:mod:`mirror_analysis.probing.nwb`), which pynapple, NWB Widgets and the DANDI
-  tools open.
+- an NWB 2 file (:mod:`mirror_analysis.probing.nwb`, read back by
+  :mod:`mirror_analysis.probing.nwb_read`), which pynapple, NWB Widgets and the DANDI tools open.
 
 Formats beyond Parquet need the optional extra ``[nwb]`` (pynwb, pynapple, xarray): a
 missing one raises :class:`MissingExtraError`, whose message is one line naming the extra.
 Every format carries :func:`recording_metadata` (the trial table with its dtypes, the sheet
 shapes, the perturbations), so reading a file back gives the recording bit for bit.
+
+The formats are a layer below :mod:`mirror_analysis.probing.probes`: they take a recording by
+duck typing (:func:`check_recording`) and their readers return a file's parts
+(:class:`RecordingParts`), from which
+:meth:`~mirror_analysis.probing.probes.Recording.from_metadata` builds the recording.
 """
 
 from __future__ import annotations
@@ -21,13 +27,14 @@ import importlib
 import json
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pandas as pd
 
 from mirror_analysis.model.encoding import ACTIONS
 from mirror_analysis.model.perturb import Perturbation
+from mirror_analysis.probing.conditions import INSTRUCTED_CONDITIONS
 
 if TYPE_CHECKING:  # pragma: no cover
     from mirror_analysis.probing.probes import Recording
@@ -37,6 +44,18 @@ FORMAT = "mirror-analysis-recording"
 SCHEMA_VERSION = 1
 #: The optional extra that installs the field's formats.
 EXTRA = "nwb"
+#: The Parquet schema-metadata key of :meth:`~mirror_analysis.probing.probes.Recording.to_parquet`.
+PARQUET_KEY = b"mirror_analysis.recording"
+#: What the formats read of a recording: any object with these attributes is one.
+RECORDING_ATTRIBUTES = (
+    "seed",
+    "trials",
+    "arrays",
+    "shapes",
+    "produced",
+    "perturbations",
+    "conditions",
+)
 
 
 class MissingExtraError(ImportError):
@@ -45,6 +64,30 @@ class MissingExtraError(ImportError):
 
 class RecordingFileError(ValueError):
     """A file that is not a readable recording of this package (foreign, corrupted, newer)."""
+
+
+class RecordingParts(NamedTuple):
+    """What a file gives back besides its checks: :func:`recording_metadata`, the arrays in the
+    order of ``meta['keys']`` and the produced actions of each condition in ``meta['produced']``."""
+
+    meta: dict[str, Any]
+    arrays: list[np.ndarray]
+    produced: dict[str, np.ndarray]
+
+
+def missing_attributes(obj: object) -> list[str]:
+    """The :data:`RECORDING_ATTRIBUTES` ``obj`` lacks (none: ``obj`` is a recording)."""
+    return [name for name in RECORDING_ATTRIBUTES if not hasattr(obj, name)]
+
+
+def check_recording(obj: object, expected: str = "a Recording") -> None:
+    """Refuse ``obj`` with a ValueError naming what was ``expected`` and what ``obj`` lacks if
+    it is not a recording."""
+    missing = missing_attributes(obj)
+    if missing:
+        raise ValueError(
+            f"expected {expected}; got {type(obj).__name__}, which lacks {', '.join(missing)}"
+        )
 
 
 def require(module: str) -> Any:
@@ -131,30 +174,6 @@ def check_metadata(meta: object, source: object) -> dict[str, Any]:
     return meta
 
 
-def recording_from_metadata(
-    meta: dict[str, Any], arrays: list[np.ndarray], produced: dict[str, np.ndarray]
-) -> Recording:
-    """Assemble a read-only :class:`Recording` from a file's metadata and arrays (in the
-    order of ``meta['keys']``)."""
-    from mirror_analysis.probing.probes import Recording
-
-    rec = Recording(
-        seed=int(meta["seed"]),
-        trials=trials_from_json(meta["trials"]),
-        shapes={k: (int(v[0]), int(v[1])) for k, v in meta["shapes"].items()},
-        perturbations=tuple(perturbation_from_json(p) for p in meta["perturbations"]),
-    )
-    for key, arr in zip(meta["keys"], arrays, strict=True):
-        arr = np.ascontiguousarray(arr, dtype=np.float32)
-        arr.setflags(write=False)
-        rec.arrays[(key[0], key[1])] = arr
-    for condition in meta["produced"]:
-        out = np.asarray(produced[condition], dtype=object)
-        out.setflags(write=False)
-        rec.produced[condition] = out
-    return rec
-
-
 def check_target(path: str | os.PathLike[str], overwrite: bool) -> Path:
     """Refuse to replace an existing file unless ``overwrite``."""
     target = Path(path)
@@ -173,17 +192,17 @@ def package_version() -> str:
 
 
 # -- Parquet -------------------------------------------------------------------------------------
-def read_parquet(path: str | os.PathLike[str]) -> Recording:
-    """The recording :meth:`Recording.to_parquet` wrote, exactly.
+def read_parquet_parts(path: str | os.PathLike[str]) -> RecordingParts:
+    """The parts of the recording
+    :meth:`~mirror_analysis.probing.probes.Recording.to_parquet` wrote, exactly.
 
     Raises
     ------
     RecordingFileError
-        The file is not Parquet, or was not written by :meth:`Recording.to_parquet`.
+        The file is not Parquet, or was not written by
+        :meth:`~mirror_analysis.probing.probes.Recording.to_parquet`.
     """
     import pyarrow.parquet as pq
-
-    from mirror_analysis.probing.probes import PARQUET_KEY
 
     p = Path(path)
     if not p.is_file():
@@ -221,7 +240,7 @@ def read_parquet(path: str | os.PathLike[str]) -> Recording:
         raise RecordingFileError(
             f"{p} holds {len(values)} values, expected {start} from its metadata"
         )
-    return recording_from_metadata(meta, arrays, produced)
+    return RecordingParts(meta, arrays, produced)
 
 
 # -- xarray --------------------------------------------------------------------------------------
@@ -230,7 +249,7 @@ def check_units(units: pd.DataFrame | None, n_units: int) -> pd.DataFrame | None
 
     ``units`` holds a ``unit`` column and any metadata columns (e.g. ``cls`` and the
     ``rf_<action>`` / ``in_motor_rf`` motor-field columns of
-    :func:`mirror_analysis.probing.classify.classify_units`); columns ``seed``, ``definition``,
+    :func:`mirror_analysis.probing.unit_classes.classify_units`); columns ``seed``, ``definition``,
     ``row`` and ``col`` are dropped (the sheet position comes from the recording).
     """
     if units is None:
@@ -274,8 +293,7 @@ def to_xarray(recording: Recording, units: pd.DataFrame | None = None) -> Any:
     motor-field membership. Perturbations are in ``ds.attrs['perturbations']``.
     """
     xr = require("xarray")
-    from mirror_analysis.probing.probes import INSTRUCTED_CONDITIONS
-
+    check_recording(recording)
     trials = recording.trials
     n = len(trials)
     conditions = recording.conditions

@@ -25,41 +25,51 @@ where                             what
 ``units`` (optional)              a seeded Poisson spike readout of the HM rates (the model has
                                   rates, not spikes: :func:`poisson_spikes`)
 ``notes``                         JSON: the model's configuration, seed, step duration and what
-                                  :func:`read_nwb` needs to give the recordings back exactly
+                                  :func:`~mirror_analysis.probing.probes.read_nwb` needs to give
+                                  the recordings back exactly
 ================================  ===============================================================
 
 Needs the ``[nwb]`` extra (pynwb); :func:`mirror_analysis.probing.export.require` names it when it
-is missing. Files are written atomically.
+is missing. Files are written atomically; :mod:`mirror_analysis.probing.nwb_read` reads them back.
+The names and descriptions in the file are in :mod:`mirror_analysis.probing.nwb_descriptions`.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import uuid
 import warnings
 from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 
 from mirror_analysis.model.modelfile import atomic_write_path
+from mirror_analysis.probing.conditions import INSTRUCTED_CONDITIONS, RECOGNITION_CONDITIONS
 from mirror_analysis.probing.export import (
-    RecordingFileError,
-    check_metadata,
+    check_recording,
     check_target,
     check_units,
+    missing_attributes,
     package_version,
-    recording_from_metadata,
     recording_metadata,
     require,
 )
-from mirror_analysis.probing.probes import INSTRUCTED_CONDITIONS, RECOGNITION_CONDITIONS, Recording
+from mirror_analysis.probing.nwb_descriptions import (
+    AREAS,
+    NOTES_FORMAT,
+    SIGNALS,
+    describe_column,
+    series_name,
+)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mirror_analysis.probing.probes import Recording
 
 #: One control step of the arena: ``ArenaConfig.substeps * time_step`` = 8 x 0.02 s.
 STEP_SECONDS = 0.16
@@ -72,31 +82,6 @@ METRES_PER_UNIT = 0.03
 #: NCBI taxonomy "synthetic construct": the subject is a simulated network, not an animal.
 SPECIES = "http://purl.obolibrary.org/obo/NCBITaxon_32630"
 
-_AREA = {
-    "HM": "F5 analogue: the Helmholtz machine's hidden area (HM area)",
-    "SOM": "F6 analogue: the self-organising map (SOM area)",
-    "language": "the language area's top-down reconstruction of the phoneme code",
-    "motor": "the motor area: the motor rows of the HM's generative weights times r2",
-    "input": "the input code given to the network",
-}
-_SIGNAL = {
-    "HM.r": ("activation", "recognition pass: HM activation from vision + motor input"),
-    "HM.r1": ("activation", "performance step 1: HM activation from vision (+ language)"),
-    "HM.r2": ("activation", "performance step 2: the SOM winner's HM weights"),
-    "SOM.distance": ("distance (a.u.)", "each SOM unit's distance to its input"),
-    "SOM.winner": ("unit index", "the winning SOM unit (flat index row * n_cols + col)"),
-    "language.top_down": ("activation", "the winner's language weights"),
-    "motor.output": ("activation", "motor output, one column per action"),
-    "input.vision": ("activation", "vision code (x, y, phi hills)"),
-    "input.motor": ("activation", "motor code of the teacher's action"),
-    "input.language": ("activation", "phoneme code of the instruction"),
-}
-
-
-def series_name(probe: str) -> str:
-    """The NWB name of a probe's time series (``'HM.r'`` -> ``'HM_r'``)."""
-    return probe.replace(".", "_")
-
 
 def _label(recording: Recording) -> str:
     if not recording.perturbations:
@@ -104,10 +89,15 @@ def _label(recording: Recording) -> str:
     return "; ".join(repr(p) for p in recording.perturbations)
 
 
-def _check_recordings(recordings: Sequence[Recording]) -> list[Recording]:
-    blocks = [recordings] if isinstance(recordings, Recording) else list(recordings)
-    if not blocks or not all(isinstance(r, Recording) for r in blocks):
-        raise ValueError("expected one Recording or a non-empty sequence of Recordings")
+def _check_recordings(recordings: Recording | Sequence[Recording]) -> list[Recording]:
+    """The blocks: one recording (any object with the attributes the formats read) or several
+    of one seed, each with arrays and without the reserved trial columns."""
+    expected = "one Recording or a non-empty sequence of Recordings"
+    blocks = [recordings] if not missing_attributes(recordings) else list(recordings)
+    if not blocks:
+        raise ValueError(f"expected {expected}")
+    for r in blocks:
+        check_recording(r, expected)
     seeds = {int(r.seed) for r in blocks}
     if len(seeds) > 1:
         raise ValueError(f"one NWB file holds one subject: got seeds {sorted(seeds)}")
@@ -151,35 +141,6 @@ def _layout(blocks: list[Recording]) -> pd.DataFrame:
                 )
             parts.append(pd.DataFrame(part))
     return pd.concat(parts, ignore_index=True)
-
-
-_COLUMN_DESCRIPTIONS = {
-    "block": "recording block in this file (0 = the first; see intervals/perturbations)",
-    "perturbation": "the perturbations of the block's network ('none' = intact)",
-    "condition": "input condition: observation, execution, vision_only, motor_only, "
-    "language_only or null (mirror_analysis.probing.probes)",
-    "episode": "episode (trial) id in the held-out demonstrations",
-    "step": "step within the episode",
-    "behaviour": "the behaviour the step comes from (go, pick, lift)",
-    "instruction": "the word given as language input ('' where none)",
-    "teacher_action": "the teacher's action at this step (the observed motor command)",
-    "produced_action": "the network's action in this condition ('' in a recognition pass)",
-    "x": "robot's distance from the front wall (arena units, 1 unit = 3 cm)",
-    "y": "robot's lateral offset (arena units; y < 0 toward the right wall)",
-    "phi": "robot's heading (rad; 0 = facing the front wall)",
-    "vision_x": "perceived x (relative to the nearest wall)",
-    "vision_y": "perceived y (relative to the nearest wall)",
-    "vision_phi": "perceived phi (relative to the nearest wall)",
-    "direction_change": "whether the teacher's action differs from the previous step's",
-    "start_time": "start of the step (s)",
-    "stop_time": "end of the step (s)",
-    "unit": "flat index on the sheet (row * n_cols + col): the column of the time series",
-    "row": "sheet row",
-    "col": "sheet column",
-    "cls": "unit class (mirror_analysis.probing.classify: mirror, canonical, purely_motor, visual, "
-    "unmodulated)",
-    "in_motor_rf": "inside some motor unit's receptive field (generative weights)",
-}
 
 
 def poisson_spikes(
@@ -233,7 +194,8 @@ def write_nwb(
         The ``.nwb`` file; an existing one is refused unless ``overwrite``.
     units
         Per-HM-unit metadata (:func:`mirror_analysis.probing.export.check_units`), e.g. the
-        ``definition == 'field'`` rows of :func:`mirror_analysis.probing.classify.classify_units`.
+        ``definition == 'field'`` rows of
+        :func:`mirror_analysis.probing.unit_classes.classify_units`.
     config
         The model's configuration (JSON-ready), stored with the seed in ``notes``.
     step_seconds
@@ -277,7 +239,7 @@ def write_nwb(
         return H5DataIO(data, compression="gzip", compression_opts=compression, shuffle=True)
 
     notes = {
-        "format": "mirror-analysis-nwb",
+        "format": NOTES_FORMAT,
         "seed": seed,
         "step_seconds": step_seconds,
         "config": config,
@@ -383,7 +345,7 @@ def write_nwb(
         index = np.concatenate(rows)
         values = np.concatenate(data)
         area = probe.split(".")[0]
-        unit, what = _SIGNAL.get(probe, ("a.u.", probe))
+        unit, what = SIGNALS.get(probe, ("a.u.", probe))
         timing: dict[str, Any]
         if np.array_equal(index, np.arange(index[0], index[0] + len(index))):
             timing = {"starting_time": float(centres[index[0]]), "rate": 1.0 / step_seconds}
@@ -394,7 +356,7 @@ def write_nwb(
                 name=series_name(probe),
                 data=packed(values),
                 unit=unit,
-                description=f"{_AREA.get(area, area)}; {what}. Columns: units (flat sheet index).",
+                description=f"{AREAS.get(area, area)}; {what}. Columns: units (flat sheet index).",
                 comments=f"probe {probe}; recorded in conditions "
                 + ", ".join(dict.fromkeys(trials["condition"].to_numpy()[index])),
                 **timing,
@@ -410,7 +372,7 @@ def write_nwb(
         )
         if area == "HM" and units is not None:
             meta = meta.merge(check_units(units, n), on="unit")
-        misc.add(_table(DynamicTable, f"{area}_units", f"units of the {_AREA[area]}", meta))
+        misc.add(_table(DynamicTable, f"{area}_units", f"units of the {AREAS[area]}", meta))
     # the robot's state
     behavior = nwb.create_processing_module("behavior", "the robot's state in the arena")
     if {"x", "y", "phi"} <= set(trials.columns):
@@ -464,13 +426,6 @@ def _column(values: pd.Series) -> np.ndarray:
     return arr if arr.dtype.kind in "biuf" else arr.astype(str).astype(object)
 
 
-def _describe(col: str) -> str:
-    """The description of a table column."""
-    if col.startswith("rf_"):
-        return f"inside the receptive field of the motor unit '{col[3:]}' (generative weights)"
-    return _COLUMN_DESCRIPTIONS.get(col, f"{col} (mirror_analysis.probing.classify)")
-
-
 def _table(cls: Any, name: str, description: str, frame: pd.DataFrame) -> Any:
     """An hdmf table (``DynamicTable`` or ``TimeIntervals``) of ``frame``, built column-wise."""
     data = {c: _column(frame[c]) for c in frame.columns}
@@ -478,7 +433,7 @@ def _table(cls: Any, name: str, description: str, frame: pd.DataFrame) -> Any:
         pd.DataFrame(data),
         name=name,
         table_description=description,
-        columns=[{"name": c, "description": _describe(c)} for c in frame.columns],
+        columns=[{"name": c, "description": describe_column(c)} for c in frame.columns],
     )
 
 
@@ -516,7 +471,7 @@ def _add_spikes(nwb, blocks, trials, times, step_seconds, rng, max_rate_hz, unit
     if units is not None:
         meta = check_units(units, len(trains))
         columns += [
-            VectorData(name=c, description=_describe(c), data=_column(meta[c]))
+            VectorData(name=c, description=describe_column(c), data=_column(meta[c]))
             for c in meta.columns
             if c != "unit"
         ]
@@ -538,78 +493,3 @@ def _block_metadata(recording: Recording) -> dict[str, Any]:
     meta = recording_metadata(recording)
     meta["trials"] = {k: v for k, v in meta["trials"].items() if k != "values"}
     return meta
-
-
-def read_nwb(path: str | os.PathLike[str]) -> list[Recording]:
-    """Every recording (block) of an NWB file written by :func:`write_nwb`, exactly.
-
-    Raises
-    ------
-    RecordingFileError
-        The file is not HDF5/NWB, or was not written by :func:`write_nwb`.
-    """
-    pynwb = require("pynwb")
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"no NWB file at {p}")
-    try:
-        io = pynwb.NWBHDF5IO(str(p), "r")
-        nwb = io.read()
-    except Exception as exc:  # h5py / hdmf raise many kinds for a foreign file
-        raise RecordingFileError(f"{p} cannot be read as an NWB file: {exc}") from exc
-    with io:
-        try:
-            notes = json.loads(nwb.notes or "")
-        except (TypeError, json.JSONDecodeError):
-            notes = None
-        if not isinstance(notes, dict) or notes.get("format") != "mirror-analysis-nwb":
-            raise RecordingFileError(f"{p} is an NWB file but not one mirror-analysis wrote")
-        step = float(notes["step_seconds"])
-        trials = nwb.trials.to_dataframe()
-        misc = nwb.processing["misc"]
-        series = {}
-        for name, ts in misc.data_interfaces.items():
-            if not isinstance(ts, pynwb.TimeSeries):
-                continue
-            if ts.timestamps is not None:
-                index = np.floor(np.asarray(ts.timestamps[:]) / step).astype(np.int64)
-            else:
-                k0 = math.floor(ts.starting_time / step)
-                index = np.arange(k0, k0 + ts.data.shape[0])
-            series[name] = (index, np.asarray(ts.data[:]))
-        blocks = []
-        block_col = trials["block"].to_numpy()
-        cond_col = trials["condition"].to_numpy()
-        for b, meta in enumerate(notes["blocks"]):
-            meta = check_metadata(meta, p)
-            rows_b = block_col == b
-            conditions = list(dict.fromkeys(k[0] for k in meta["keys"]))
-            first = np.flatnonzero(rows_b & (cond_col == conditions[0]))
-            part = trials.iloc[first]
-            values = {}
-            for col in meta["trials"]["columns"]:
-                source = part["teacher_action" if col == "action" else col].to_numpy()
-                values[col] = source.tolist()
-            meta = {**meta, "trials": {**meta["trials"], "values": values}}
-            arrays = []
-            for condition, probe in meta["keys"]:
-                rows = np.flatnonzero(rows_b & (cond_col == condition))
-                index, data = series[series_name(probe)]
-                pos = np.searchsorted(index, rows)
-                if pos.max(initial=-1) >= len(index) or not np.array_equal(index[pos], rows):
-                    raise RecordingFileError(f"{p}: {probe} lacks steps of block {b} {condition}")
-                arrays.append(data[pos].reshape(len(rows), -1))
-            produced = {
-                c: trials["produced_action"].to_numpy()[rows_b & (cond_col == c)]
-                for c in meta["produced"]
-            }
-            blocks.append(recording_from_metadata(meta, arrays, produced))
-    return blocks
-
-
-def read_units(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """The ``HM_units`` table of an NWB file written by :func:`write_nwb`."""
-    pynwb = require("pynwb")
-    with pynwb.NWBHDF5IO(str(path), "r") as io:
-        nwb = io.read()
-        return nwb.processing["misc"]["HM_units"].to_dataframe().reset_index(drop=True)

@@ -3,20 +3,13 @@
 A :class:`Probe` names an area and a signal (Nengo style: probe targets are checked
 against what each area can record). :func:`record` drives the network through trials
 (episodes of demonstration steps) in any of the paper's conditions and the controls it
-lacks, and returns a :class:`Recording`: read-only arrays for speed and a long-form pandas
-DataFrame (:data:`FRAME_COLUMNS`: ``seed, area, signal, unit, row, col, condition,
-behaviour, instruction, teacher_action, produced_action, x, y, phi, episode, step, value``)
-for analysis.
-
-Conditions (DESIGN.md section 8):
-
-- ``observation``: recognition input, vision + the teacher's motor command, language silent;
-- ``execution``: performance input, vision + the instruction, motor silent (steps 1 and 2);
-- ``vision_only``: vision alone (motor and language silent): scene presentation;
-- ``motor_only``: the teacher's motor command alone (vision and language silent): the
-  observed action without the scene;
-- ``language_only``: the instruction alone (vision and motor silent);
-- ``null``: every input silent, the baseline (f(0) = 1/65 on the HM area, not 0).
+lacks (:mod:`mirror_analysis.probing.conditions`), and returns a :class:`Recording`:
+read-only arrays for speed and a long-form pandas DataFrame (:data:`FRAME_COLUMNS`: ``seed,
+area, signal, unit, row, col, condition, behaviour, instruction, teacher_action,
+produced_action, x, y, phi, episode, step, value``) for analysis. A recording is written to
+the field's formats and read back from them (:func:`read_nwb`) through the format modules
+below this one (:mod:`mirror_analysis.probing.export`, :mod:`mirror_analysis.probing.nwb`,
+:mod:`mirror_analysis.probing.nwb_read`).
 """
 
 from __future__ import annotations
@@ -36,34 +29,23 @@ from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_motor, encode_
 from mirror_analysis.model.layout import N_PHONEME_FEATURES, N_PHONEME_ROWS
 from mirror_analysis.model.network import MirrorNetwork
 from mirror_analysis.model.perturb import Perturbation, Perturbed
-
-CONDITIONS = ("observation", "execution", "vision_only", "motor_only", "language_only", "null")
-
-#: The targets of a recognition pass and of a performance pass: (area, signal) pairs.
-RECOGNITION_TARGETS = (
-    ("HM", "r"),
-    ("SOM", "distance"),
-    ("SOM", "winner"),
-    ("language", "top_down"),
+from mirror_analysis.probing.conditions import (
+    CONDITIONS,
+    INSTRUCTED_CONDITIONS,
+    PROBEABLE,
+    RECOGNITION_CONDITIONS,
 )
-PERFORMANCE_TARGETS = (
-    ("HM", "r1"),
-    ("SOM", "distance"),
-    ("SOM", "winner"),
-    ("HM", "r2"),
-    ("motor", "output"),
+from mirror_analysis.probing.export import (
+    PARQUET_KEY,
+    perturbation_from_json,
+    read_parquet_parts,
+    recording_metadata,
+    to_xarray,
+    trials_from_json,
 )
-#: The input codes of a condition (silenced inputs are zeros), recordable in every one.
-INPUT_TARGETS = (("input", "vision"), ("input", "motor"), ("input", "language"))
-#: Conditions given as a recognition pass; all others are performance passes.
-RECOGNITION_CONDITIONS = ("observation", "vision_only", "motor_only")
-#: Conditions that give the instruction (the word) as input.
-INSTRUCTED_CONDITIONS = ("execution", "language_only")
-#: What each condition lets each area record.
-PROBEABLE: dict[str, tuple[tuple[str, str], ...]] = {
-    c: (RECOGNITION_TARGETS if c in RECOGNITION_CONDITIONS else PERFORMANCE_TARGETS) + INPUT_TARGETS
-    for c in CONDITIONS
-}
+from mirror_analysis.probing.nwb import write_nwb
+from mirror_analysis.probing.nwb_read import read_nwb_parts
+
 TRIAL_COLUMNS = ("episode", "step", "behaviour", "vision_x", "vision_y", "vision_phi", "action")
 #: The columns of the long-form table (:meth:`Recording.to_frame`).
 FRAME_COLUMNS = (
@@ -85,10 +67,6 @@ FRAME_COLUMNS = (
     "step",
     "value",
 )
-
-
-#: The Parquet schema-metadata key of :meth:`Recording.to_parquet`.
-PARQUET_KEY = b"mirror_analysis.recording"
 
 _CATEGORICAL = (
     "area",
@@ -179,7 +157,7 @@ class Recording:
     The field's formats: :meth:`to_frame` (long-form pandas), :meth:`to_parquet` /
     :meth:`from_parquet`, :meth:`to_xarray`, :meth:`to_nwb` / :meth:`from_nwb` (the last
     two need the ``[nwb]`` extra; :mod:`mirror_analysis.probing.export`,
-    :mod:`mirror_analysis.probing.nwb`).
+    :mod:`mirror_analysis.probing.nwb`, :mod:`mirror_analysis.probing.nwb_read`).
     """
 
     seed: int
@@ -188,6 +166,30 @@ class Recording:
     shapes: dict[str, tuple[int, int]] = field(default_factory=dict)
     produced: dict[str, np.ndarray] = field(default_factory=dict)
     perturbations: tuple[Perturbation, ...] = ()
+
+    @classmethod
+    def from_metadata(
+        cls, meta: dict[str, Any], arrays: list[np.ndarray], produced: dict[str, np.ndarray]
+    ) -> Recording:
+        """Assemble a read-only recording from a file's metadata
+        (:func:`~mirror_analysis.probing.export.recording_metadata`) and arrays (in the order
+        of ``meta['keys']``): the :class:`~mirror_analysis.probing.export.RecordingParts` a
+        reader gives."""
+        rec = cls(
+            seed=int(meta["seed"]),
+            trials=trials_from_json(meta["trials"]),
+            shapes={k: (int(v[0]), int(v[1])) for k, v in meta["shapes"].items()},
+            perturbations=tuple(perturbation_from_json(p) for p in meta["perturbations"]),
+        )
+        for key, arr in zip(meta["keys"], arrays, strict=True):
+            arr = np.ascontiguousarray(arr, dtype=np.float32)
+            arr.setflags(write=False)
+            rec.arrays[(key[0], key[1])] = arr
+        for condition in meta["produced"]:
+            out = np.asarray(produced[condition], dtype=object)
+            out.setflags(write=False)
+            rec.produced[condition] = out
+        return rec
 
     @property
     def conditions(self) -> list[str]:
@@ -259,7 +261,6 @@ class Recording:
         import pyarrow.parquet as pq
 
         from mirror_analysis.model.modelfile import atomic_write_bytes
-        from mirror_analysis.probing.export import recording_metadata
 
         meta = {PARQUET_KEY: json.dumps(recording_metadata(self)).encode()}
 
@@ -283,33 +284,40 @@ class Recording:
 
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Recording:
-        """The recording :meth:`to_parquet` wrote, exactly (refuses other Parquet files)."""
-        from mirror_analysis.probing.export import read_parquet
-
-        return read_parquet(path)
+        """The recording :meth:`to_parquet` wrote, exactly (refuses other Parquet files with a
+        :class:`~mirror_analysis.probing.export.RecordingFileError`)."""
+        return cls.from_metadata(*read_parquet_parts(path))
 
     def to_xarray(self, units: pd.DataFrame | None = None) -> Any:
         """A labelled ``xarray.Dataset`` (see :func:`mirror_analysis.probing.export.to_xarray`)."""
-        from mirror_analysis.probing.export import to_xarray
-
         return to_xarray(self, units=units)
 
     def to_nwb(self, path: str | os.PathLike[str], **options: Any) -> Path:
         """One NWB 2 file of this recording (see :func:`mirror_analysis.probing.nwb.write_nwb`)."""
-        from mirror_analysis.probing.nwb import write_nwb
-
         return write_nwb([self], path, **options)
 
     @classmethod
     def from_nwb(cls, path: str | os.PathLike[str], block: int = 0) -> Recording:
         """Recording ``block`` of an NWB file written by :meth:`to_nwb` (or
         :func:`mirror_analysis.probing.nwb.write_nwb`), exactly as it was written."""
-        from mirror_analysis.probing.nwb import read_nwb
-
         blocks = read_nwb(path)
         if not 0 <= block < len(blocks):
             raise ValueError(f"block {block!r} is not in {path}: it holds {len(blocks)} block(s)")
         return blocks[block]
+
+
+def read_nwb(path: str | os.PathLike[str]) -> list[Recording]:
+    """Every recording (block) of an NWB file written by
+    :func:`~mirror_analysis.probing.nwb.write_nwb`, exactly.
+
+    Raises
+    ------
+    RecordingFileError
+        The file is not HDF5/NWB, or was not written by
+        :func:`~mirror_analysis.probing.nwb.write_nwb`
+        (:class:`~mirror_analysis.probing.export.RecordingFileError`).
+    """
+    return [Recording.from_metadata(*parts) for parts in read_nwb_parts(path)]
 
 
 def record(

@@ -1,18 +1,17 @@
-"""The one-step (3-to-1) architecture of the paper's Fig. 2a, and its two failure modes.
+"""The one-step (3-to-1) architecture of the paper's Fig. 2a: one hidden area over everything.
 
 One hidden area over all three modalities at once, input ``[language (80), vision (96),
-motor (4)]``:
+motor (4)]`` (:class:`OneStepLayout`):
 
 - :class:`OneStepSOM`: a winner-take-all Kohonen map (the associator of the authors'
-  IJCNN 2004 paper). Any unit must "explain" all modalities, so inputs that differ only in
-  the word need separate units (:func:`units_per_word_situation` counts them).
-- :class:`OneStepHM`: a Helmholtz machine trained by wake-sleep. A word's bottom-up drive
-  onto the hidden units, ``W_bu[:, language] @ word``, is one fixed vector whatever the
-  situation (:func:`language_bias` measures its size and its effect on the motor output).
+  IJCNN 2004 paper).
+- :class:`OneStepHM`: a Helmholtz machine trained by wake-sleep.
 
 Tests of both mirror the hierarchy's (DESIGN.md section 7): recognition presents
 ``[0, vision, motor]`` and reads the language part of the reconstruction; performance
-presents ``[word, vision, 0]`` and reads the motor part.
+presents ``[word, vision, 0]`` and reads the motor part. Their two failure modes are measured
+in :mod:`mirror_analysis.reproduction.separate_units` (the map needs separate units per word)
+and :mod:`mirror_analysis.reproduction.language_bias` (the HM's word drive is one fixed vector).
 """
 
 from __future__ import annotations
@@ -29,15 +28,13 @@ from mirror_analysis._validation import (
     as_batch,
     as_float_array,
     check_fitted,
-    check_table,
 )
 from mirror_analysis._version import __version__
-from mirror_analysis.model.config import CodeConfig, NetworkConfig
+from mirror_analysis.model.config import NetworkConfig
 from mirror_analysis.model.encoding import (
     ACTIONS,
     WORDS,
     encode_vision,
-    encode_word,
     language_rows,
     motor_rows,
     word_distances,
@@ -372,258 +369,3 @@ class OneStepHM(_OneStepBase):
         motor = self.hm.reconstruct(r)[:, self.layout.motor].astype(np.float64)
         action = np.asarray(ACTIONS, dtype=object)[np.argmax(motor, axis=1)]
         return _finish(OneStepPerformance, single, hm_r=r, motor=motor, action=action)
-
-
-# -- failure mode 1: the one-step SOM needs separate units per word-situation pair -------
-def situation_labels(
-    data: pd.DataFrame,
-    bins: tuple[int, int, int] = (4, 4, 4),
-    codes: CodeConfig | None = None,
-) -> pd.Series:
-    """A label per step: the teacher's vision cell and action, e.g. ``'x1-y3-p0:forward'``.
-
-    The vision frame is cut into ``bins`` equal cells of x over ``CodeConfig.x_range``, y
-    over ``y_range`` (of ``codes``, default :class:`CodeConfig`) and phi over ``(-pi, pi]``;
-    the situation is the cell plus the teacher's
-    action. Two steps with one situation but different words are what a winner-take-all map
-    must represent twice.
-    """
-    check_table(data, ("vision_x", "vision_y", "vision_phi", "action"))
-    if len(bins) != 3 or any(
-        isinstance(b, bool) or not isinstance(b, (int, np.integer)) or b < 1 for b in bins
-    ):
-        raise ValueError(f"bins must be three positive integers, got {bins!r}")
-    c = codes if codes is not None else CodeConfig()
-    ranges = (c.x_range, c.y_range, (-np.pi, np.pi))
-    cells = []
-    for col, n, (low, high) in zip(
-        ("vision_x", "vision_y", "vision_phi"), bins, ranges, strict=True
-    ):
-        v = as_float_array(data[col].to_numpy(), col)
-        if col == "vision_phi":
-            v = np.pi - (np.pi - v) % (2 * np.pi)
-        cells.append(np.clip(((v - low) / (high - low) * n).astype(int), 0, n - 1))
-    labels = [
-        f"x{a}-y{b}-p{p}:{act}"
-        for a, b, p, act in zip(*cells, data["action"].astype(str), strict=True)
-    ]
-    return pd.Series(labels, index=data.index, name="situation")
-
-
-def _hierarchy_winners(net: MirrorNetwork, codes: TrainingCodes) -> np.ndarray:
-    r = net.hm.infer(np.concatenate([codes.vision, codes.motor], axis=1))
-    i = np.concatenate([codes.language.astype(r.dtype), r], axis=1)
-    return np.argmin(net.som.distances(i), axis=1)
-
-
-def training_winners(
-    model: OneStepSOM | MirrorNetwork, data: pd.DataFrame, *, chunk_size: int = 4096
-) -> np.ndarray:
-    """The SOM unit that represents each fully presented step (word, vision and motor).
-
-    One-step SOM: the winner of ``[word, vision, motor]``. Hierarchy: the SOM winner of
-    ``[word, r]`` with ``r`` the HM response to ``[vision, motor]`` (its training input).
-    Computed ``chunk_size`` steps at a time, so memory does not grow with the table (50,000
-    steps at once took 1.1 GB for the hierarchy's activations and distances).
-    """
-    if isinstance(model, OneStepSOM):
-        inputs = model.input_stream(data)
-
-        def winners(steps: np.ndarray) -> np.ndarray:
-            return model.winners(inputs(steps)[0])
-    elif isinstance(model, MirrorNetwork):
-        stream = model.code_stream(data)
-
-        def winners(steps: np.ndarray) -> np.ndarray:
-            return _hierarchy_winners(model, stream(steps))
-    else:
-        raise ValueError(f"model must be a OneStepSOM or a MirrorNetwork, got {type(model)!r}")
-    n = len(data)
-    parts = [winners(np.arange(a, min(a + chunk_size, n))) for a in range(0, n, chunk_size)]
-    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
-
-
-def units_per_word_situation(
-    model_som: OneStepSOM,
-    data: pd.DataFrame,
-    *,
-    hierarchy: MirrorNetwork | None = None,
-    bins: tuple[int, int, int] = (4, 4, 4),
-) -> pd.DataFrame:
-    """Count the winning units per (word, situation) and the units shared between words.
-
-    Parameters
-    ----------
-    model_som
-        A trained one-step SOM.
-    data
-        Demonstration steps (the table of :meth:`MirrorNetwork.fit`).
-    hierarchy
-        Optionally a trained hierarchy: the same counts for its SOM area, for comparison.
-    bins
-        Vision-cell grid of :func:`situation_labels`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per model (``model`` = ``'one-step SOM'`` / ``'hierarchy SOM'``):
-        ``n_units`` on the map, ``units_used`` (distinct winners), ``pairs`` (distinct
-        word-situation pairs), ``units_per_pair`` (mean distinct winners per pair),
-        ``shared_units`` (units winning for more than one word), ``shared_fraction``
-        (shared / used), ``multiword_situations`` (situations observed with >= 2 words)
-        and ``separate_fraction`` (share of those where the words' winner sets are
-        disjoint: the situation is represented once per word).
-    """
-    labels = situation_labels(data, bins, model_som.config.codes)
-    models: list[tuple[str, Any, int]] = [("one-step SOM", model_som, model_som.som.n_units)]
-    if hierarchy is not None:
-        models.append(("hierarchy SOM", hierarchy, hierarchy.som.n_units))
-    rows = [_unit_counts(name, training_winners(m, data), data, labels, n) for name, m, n in models]
-    return pd.DataFrame(rows)
-
-
-def _unit_counts(
-    name: str, winners: np.ndarray, data: pd.DataFrame, labels: pd.Series, n_units: int
-) -> dict[str, Any]:
-    frame = pd.DataFrame(
-        {
-            "word": data["behaviour"].astype(str).to_numpy(),
-            "situation": labels.to_numpy(),
-            "unit": winners,
-        }
-    )
-    per_pair = frame.groupby(["word", "situation"])["unit"].nunique()
-    words_per_unit = frame.groupby("unit")["word"].nunique()
-    shared = int((words_per_unit > 1).sum())
-    separate, multi = 0, 0
-    for _, group in frame.groupby("situation"):
-        sets = [set(g["unit"]) for _, g in group.groupby("word")]
-        if len(sets) < 2:
-            continue
-        multi += 1
-        union = set().union(*sets)
-        separate += int(sum(len(s) for s in sets) == len(union))
-    return {
-        "model": name,
-        "n_units": int(n_units),
-        "units_used": len(words_per_unit),
-        "pairs": len(per_pair),
-        "units_per_pair": float(per_pair.mean()),
-        "shared_units": shared,
-        "shared_fraction": shared / len(words_per_unit),
-        "multiword_situations": multi,
-        "separate_fraction": separate / multi if multi else float("nan"),
-    }
-
-
-# -- failure mode 2: the one-step HM's language bias is the same in every situation ------
-def language_bias(
-    model_hm: OneStepHM, vision_codes: np.ndarray, words: tuple[str, ...] = WORDS
-) -> pd.DataFrame:
-    """The word's bottom-up drive on the one-step HM and what it does, state by state.
-
-    For each state ``s`` and word ``w``: the word drive ``W_bu[:, language] @ w`` (one
-    fixed vector per word, identical in every state), the vision drive
-    ``W_bu[:, vision] @ v_s`` (the motor input is absent during performance), and the
-    change the word makes against no word (language input 0): in the hidden code,
-    ``|r(w, v_s) - r(0, v_s)|``, and in the motor output.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Long form, one row per (state, word): ``state, word, word_drive, vision_drive``
-        (L2 norms), ``drive_ratio`` (word / vision), ``r_change``, ``motor_change`` (L2),
-        ``motor_change_<unit>`` (the signed change of each motor unit) and ``action``.
-        Summarise across states with :func:`language_bias_summary`.
-    """
-    if not isinstance(model_hm, OneStepHM):
-        raise ValueError(f"model_hm must be a OneStepHM, got {type(model_hm)!r}")
-    v, _ = as_batch(vision_codes, "vision", model_hm.layout.n_vision)
-    lay = model_hm.layout
-    W = model_hm.hm.W_bu.astype(np.float64)
-    vision_drive = np.linalg.norm(v @ W[:, lay.vision].T, axis=1)
-    base = model_hm.perform(v, np.zeros((len(v), lay.n_language)))
-    parts = []
-    for w in words:
-        code = encode_word(w, model_hm.config.codes)
-        word_drive = float(np.linalg.norm(W[:, lay.language] @ code))
-        perf = model_hm.perform(v, [w] * len(v))
-        dm = np.asarray(perf.motor) - np.asarray(base.motor)
-        part = pd.DataFrame(
-            {
-                "state": np.arange(len(v)),
-                "word": w,
-                "word_drive": word_drive,
-                "vision_drive": vision_drive,
-                "drive_ratio": word_drive / np.maximum(vision_drive, 1e-300),
-                "r_change": np.linalg.norm(np.asarray(perf.hm_r) - np.asarray(base.hm_r), axis=1),
-                "motor_change": np.linalg.norm(dm, axis=1),
-                "action": np.asarray(perf.action).astype(str),
-            }
-        )
-        for k, unit in enumerate(ACTIONS):
-            part[f"motor_change_{unit}"] = dm[:, k]
-        parts.append(part)
-    return pd.concat(parts, ignore_index=True)
-
-
-def word_motor_effect(
-    model: Any, vision_codes: np.ndarray, words: tuple[str, ...] = WORDS
-) -> pd.DataFrame:
-    """The signed change of the motor output that each word causes, against no word.
-
-    Works for any model whose ``perform`` accepts language codes (zeros = no word):
-    :class:`MirrorNetwork`, :class:`OneStepHM`, :class:`OneStepSOM`. Returns one row per
-    (state, word) with ``motor_change`` (L2) and ``motor_change_<unit>``.
-    """
-    v = as_float_array(vision_codes, "vision_codes")
-    if v.ndim != 2 or len(v) == 0:
-        raise ValueError(f"vision_codes must have shape (n, n_vision) with n >= 1, got {v.shape}")
-    base = np.asarray(model.perform(v, np.zeros((len(v), N_LANGUAGE))).motor, dtype=np.float64)
-    parts = []
-    for w in words:
-        if w not in WORDS:
-            raise ValueError(f"unknown word {w!r}; expected one of {WORDS}")
-        dm = np.asarray(model.perform(v, [w] * len(v)).motor, dtype=np.float64) - base
-        part = pd.DataFrame(
-            {"state": np.arange(len(v)), "word": w, "motor_change": np.linalg.norm(dm, axis=1)}
-        )
-        for k, unit in enumerate(ACTIONS):
-            part[f"motor_change_{unit}"] = dm[:, k]
-        parts.append(part)
-    return pd.concat(parts, ignore_index=True)
-
-
-def language_bias_summary(effect: pd.DataFrame) -> pd.DataFrame:
-    """How situation-dependent a word's effect on the motor output is, per word.
-
-    ``effect`` is :func:`language_bias` or :func:`word_motor_effect` output. Per word:
-    ``motor_change_mean`` and ``motor_change_sd`` (across states), ``direction_consistency``
-    (mean cosine between each state's motor-change vector and the mean change vector: 1
-    means the word pushes the motor units the same way in every situation, the paper's
-    failure mode) and, where present, ``drive_ratio_mean``.
-    """
-    unit_cols = [f"motor_change_{u}" for u in ACTIONS]
-    missing = [c for c in ["word", "motor_change", *unit_cols] if c not in effect.columns]
-    if missing:
-        raise ValueError(f"effect lacks columns {missing}; it has {list(effect.columns)}")
-    if len(effect) == 0:
-        raise ValueError("effect has no rows")
-    rows = []
-    for word, group in effect.groupby("word", sort=False):
-        dm = group[unit_cols].to_numpy(np.float64)
-        mean = dm.mean(axis=0)
-        norms = np.linalg.norm(dm, axis=1) * np.linalg.norm(mean)
-        ok = norms > 0
-        cos = (dm[ok] @ mean) / norms[ok]
-        row = {
-            "word": word,
-            "n_states": len(group),
-            "motor_change_mean": float(group["motor_change"].mean()),
-            "motor_change_sd": float(group["motor_change"].std(ddof=1)) if len(group) > 1 else 0.0,
-            "direction_consistency": float(cos.mean()) if ok.any() else float("nan"),
-        }
-        if "drive_ratio" in group:
-            row["drive_ratio_mean"] = float(group["drive_ratio"].mean())
-        rows.append(row)
-    return pd.DataFrame(rows)
