@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from mirror_analysis.model.perturb import Perturbation, Perturbed, lesion
-from mirror_analysis.probing.export import MissingExtraError, check_target, require
+from mirror_analysis.probing.formats.export import MissingExtraError, check_target, require
 from mirror_analysis.probing.probes import Recording, record
 from mirror_analysis.progress import progress_bar
 
@@ -43,7 +43,7 @@ STIMULATION_CURRENT = 1.0
 #: Conditions of the perturbed blocks: action observation and execution.
 PERTURBED_CONDITIONS = ("observation", "execution")
 #: The class whose units the perturbed blocks stimulate and lesion
-#: (one of :data:`mirror_analysis.probing.unit_classes.CLASSES`).
+#: (one of :data:`mirror_analysis.probing.units.classes.CLASSES`).
 PERTURBED_CLASS = "mirror"
 
 
@@ -81,7 +81,7 @@ def blocks(subject: Subject) -> list[Recording]:
 
 def export_seed(subject: Subject, folder: Path, *, spikes: bool, overwrite: bool) -> Path:
     """Write the subject's NWB file into ``folder``; returns its path."""
-    from mirror_analysis.probing.nwb import write_nwb
+    from mirror_analysis.probing.formats.nwb import write_nwb
 
     classes = unit_classes(subject)
     units = classes[classes["definition"] == "field"]

@@ -31,7 +31,7 @@ from mirror_analysis.plots.lesions import (
     plot_field_lesions,
 )
 from mirror_analysis.probing import lesions as L
-from mirror_analysis.probing.motor_fields import motor_receptive_fields
+from mirror_analysis.probing.units.motor_fields import motor_receptive_fields
 
 from . import registry
 from .entry import entry_points

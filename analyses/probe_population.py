@@ -23,9 +23,9 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot_rdms
-from mirror_analysis.probing.decoding import cross_decoding
-from mirror_analysis.probing.rsa import condition_rdms, rdm_similarity
-from mirror_analysis.probing.subspaces import subspace_alignment
+from mirror_analysis.probing.population.decoding import cross_decoding
+from mirror_analysis.probing.population.rsa import condition_rdms, rdm_similarity
+from mirror_analysis.probing.population.subspaces import subspace_alignment
 from mirror_analysis.stats.claims import format_interval
 
 from . import registry

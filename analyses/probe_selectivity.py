@@ -27,13 +27,13 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis.plots.maps import plot_eta_map, plot_preference_map
-from mirror_analysis.probing.selectivity import unit_selectivity
-from mirror_analysis.probing.som_bindings import (
+from mirror_analysis.probing.maps.bindings import (
     action_topography,
     behaviour_purity_test,
     som_preferences,
 )
-from mirror_analysis.probing.som_quality import som_quality, winner_stability
+from mirror_analysis.probing.maps.quality import som_quality, winner_stability
+from mirror_analysis.probing.maps.selectivity import unit_selectivity
 from mirror_analysis.stats.claims import format_interval
 
 from . import registry

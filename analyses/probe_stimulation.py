@@ -23,11 +23,16 @@ import pandas as pd
 
 from mirror_analysis.model.encoding import encode_vision
 from mirror_analysis.plots.stimulation import plot_direct_vs_loop, plot_dose_response
-from mirror_analysis.probing.output_potent import output_gains
-from mirror_analysis.probing.stimulation import Context, performance_context, resting_context
-from mirror_analysis.probing.stimulation_doses import action_criterion
-from mirror_analysis.probing.stimulation_sets import set_curves, stimulation_sets
-from mirror_analysis.probing.stimulation_thresholds import dose_thresholds
+from mirror_analysis.probing.stimulation import (
+    Context,
+    action_criterion,
+    dose_thresholds,
+    output_gains,
+    performance_context,
+    resting_context,
+    set_curves,
+    stimulation_sets,
+)
 
 from . import registry
 from .entry import entry_points
@@ -82,7 +87,7 @@ def trial_context(subject: Subject) -> Context:
 
 
 def motor_fields(subject: Subject) -> np.ndarray:
-    from mirror_analysis.probing.motor_fields import motor_receptive_fields
+    from mirror_analysis.probing.units.motor_fields import motor_receptive_fields
 
     return motor_receptive_fields(subject.network, level=RF_LEVEL)
 

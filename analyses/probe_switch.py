@@ -29,22 +29,18 @@ from mirror_analysis.plots.stimulation import (
     plot_survey_maps,
     plot_switch_curves,
 )
-from mirror_analysis.probing.f6_switch import (
-    exclusive_winners,
-    preferring_units,
-    switch_margin,
-    winner_margin,
-)
 from mirror_analysis.probing.stimulation import (
-    check_doses,
-    performance_context,
-    resting_context,
-    stimulation,
-)
-from mirror_analysis.probing.stimulation_doses import (
     action_criterion,
+    check_doses,
     dose_response,
     electrode_survey,
+    exclusive_winners,
+    performance_context,
+    preferring_units,
+    resting_context,
+    stimulation,
+    switch_margin,
+    winner_margin,
 )
 
 from . import registry

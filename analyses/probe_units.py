@@ -27,7 +27,7 @@ from mirror_analysis.plots.units import (
     plot_congruence,
     plot_overlap,
 )
-from mirror_analysis.probing import classify as C
+from mirror_analysis.probing import units as C
 from mirror_analysis.stats.claims import interval
 from mirror_analysis.stats.summary import odds_ratio
 

@@ -25,7 +25,7 @@ from mirror_analysis.plots.views import (
 )
 from mirror_analysis.probing import views as V
 from mirror_analysis.probing.probes import Recording
-from mirror_analysis.probing.unit_classes import CLASSES
+from mirror_analysis.probing.units.classes import CLASSES
 from mirror_analysis.stats.claims import format_interval
 from sim_bullet.geometry import DEFAULT_GEOMETRY
 

@@ -170,7 +170,7 @@ def recording(subject: Subject) -> Recording:
 
 def unit_cells(subject: Subject) -> pd.DataFrame:
     """Every HM unit tested in every behaviour x action cell of every condition."""
-    from mirror_analysis.probing.modulation import cell_modulation
+    from mirror_analysis.probing.units.modulation import cell_modulation
 
     return cached(subject, "probe-cells", lambda: cell_modulation(recording(subject)))
 
@@ -179,8 +179,8 @@ def unit_classes(subject: Subject) -> pd.DataFrame:
     """The HM units' classes under the field's definitions (``definition == 'field'``:
     mirror / canonical / purely_motor / visual / unmodulated) and, for comparison, under
     the previous pooled ones (``'previous'``), with the motor field columns."""
-    from mirror_analysis.probing.motor_fields import motor_receptive_fields
-    from mirror_analysis.probing.unit_classes import classify_pooled, classify_units
+    from mirror_analysis.probing.units.classes import classify_pooled, classify_units
+    from mirror_analysis.probing.units.motor_fields import motor_receptive_fields
 
     cfg = probe_config(subject)
 
@@ -197,7 +197,7 @@ def unit_classes(subject: Subject) -> pd.DataFrame:
 
 def class_units(subject: Subject, cls: str) -> np.ndarray:
     """Flat indices of the subject's HM units of class ``cls`` (the field's definitions)."""
-    from mirror_analysis.probing.unit_classes import CLASSES
+    from mirror_analysis.probing.units.classes import CLASSES
 
     if cls not in CLASSES:
         raise ValueError(f"unknown unit class {cls!r}; expected one of {CLASSES}")

@@ -11,8 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.probing.stimulation import SITE_LABELS
-from mirror_analysis.probing.stimulation_doses import MEASURES
+from mirror_analysis.probing.stimulation import (
+    MEASURES,
+    SITE_LABELS,
+)
 from mirror_analysis.stats.claims import interval
 
 RATE = (0.0, 1.0)

@@ -4,7 +4,8 @@ Loads seed 0 of a reproduction cache (``mirror-analysis reproduce`` fills it; th
 trials and unit classes come from ``mirror-analysis probe`` or are computed here), builds
 the blocks ``mirror-analysis export`` writes (the intact network in all six conditions, a
 stimulated and a lesioned one in observation and execution) and times
-:func:`mirror_analysis.probing.nwb.write_nwb` without and with the Poisson spike readout. The plain
+:func:`mirror_analysis.probing.formats.nwb.write_nwb` without and with the Poisson spike readout.
+The plain
 reference, in the same run, writes the same arrays with h5py alone (one gzip-4 + shuffle
 dataset per block and probe, no NWB structure): the floor of compressing these bytes.
 
@@ -58,7 +59,7 @@ def main() -> None:
     from analyses.export import blocks, step_seconds
     from analyses.probing import unit_classes
     from analyses.subjects import Subject
-    from mirror_analysis.probing.nwb import write_nwb
+    from mirror_analysis.probing.formats.nwb import write_nwb
     from mirror_analysis.probing.probes import read_nwb
 
     subject = Subject(reproduce_config("paper"), 0, args.cache_dir, progress=False)

@@ -46,11 +46,11 @@ from mirror_analysis.model.config import HMConfig, SOMConfig, TrainingConfig
 from mirror_analysis.model.perturb import Perturbation, Perturbed
 from mirror_analysis.plots.views import plot_time_courses, plot_tuning_curves
 from mirror_analysis.probing import views
-from mirror_analysis.probing.class_tables import class_proportions
-from mirror_analysis.probing.motor_fields import motor_receptive_fields
-from mirror_analysis.probing.nwb import STEP_SECONDS
+from mirror_analysis.probing.formats.nwb import STEP_SECONDS
 from mirror_analysis.probing.probes import CONDITIONS, Recording, condition_inputs, record
-from mirror_analysis.probing.unit_classes import classify_units
+from mirror_analysis.probing.units.classes import classify_units
+from mirror_analysis.probing.units.motor_fields import motor_receptive_fields
+from mirror_analysis.probing.units.tables import class_proportions
 
 workdir = tempfile.TemporaryDirectory(prefix="mirror-analysis-tutorial-")
 out = Path(workdir.name)

@@ -10,7 +10,7 @@ from scipy import stats
 
 from mirror_analysis import MirrorNetwork
 from mirror_analysis.model.encoding import ACTIONS, WORDS, encode_word
-from mirror_analysis.probing import classify as C
+from mirror_analysis.probing import units as C
 from mirror_analysis.probing.probes import Recording, record
 from mirror_analysis.stats.summary import benjamini_hochberg, odds_ratio
 

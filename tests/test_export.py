@@ -13,13 +13,13 @@ from conftest import tiny_network_config, toy_pair
 
 from mirror_analysis import MirrorNetwork
 from mirror_analysis.model.perturb import Perturbation, Perturbed, lesion
-from mirror_analysis.probing.export import MissingExtraError, RecordingFileError, require
-from mirror_analysis.probing.motor_fields import motor_receptive_fields
-from mirror_analysis.probing.nwb import SPIKE_RESOLUTION, poisson_spikes, write_nwb
-from mirror_analysis.probing.nwb_read import read_units
+from mirror_analysis.probing.formats.export import MissingExtraError, RecordingFileError, require
+from mirror_analysis.probing.formats.nwb import SPIKE_RESOLUTION, poisson_spikes, write_nwb
+from mirror_analysis.probing.formats.nwb_read import read_units
 from mirror_analysis.probing.probes import CONDITIONS, Recording, read_nwb, record
-from mirror_analysis.probing.tuning import tuning_curves
-from mirror_analysis.probing.unit_classes import classify_units
+from mirror_analysis.probing.units.classes import classify_units
+from mirror_analysis.probing.units.motor_fields import motor_receptive_fields
+from mirror_analysis.probing.views.tuning import tuning_curves
 
 STEP = 0.16
 

@@ -24,7 +24,7 @@ from mirror_analysis.plots.lesions import (
     plot_field_lesions,
 )
 from mirror_analysis.probing import lesions as L
-from mirror_analysis.probing.motor_fields import motor_receptive_fields
+from mirror_analysis.probing.units.motor_fields import motor_receptive_fields
 from mirror_analysis.reproduction.table1 import states_from_demonstrations
 
 

@@ -15,15 +15,15 @@ from matplotlib.figure import Figure
 from mirror_analysis import MirrorNetwork
 from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot_rdms
-from mirror_analysis.probing.decoding import cross_decoding, episode_folds
-from mirror_analysis.probing.probes import Recording, record
-from mirror_analysis.probing.rsa import (
+from mirror_analysis.probing.population.decoding import cross_decoding, episode_folds
+from mirror_analysis.probing.population.rsa import (
     condition_rdms,
     partial_spearman,
     rdm_similarity,
     vision_codes,
 )
-from mirror_analysis.probing.subspaces import alignment_index, subspace_alignment
+from mirror_analysis.probing.population.subspaces import alignment_index, subspace_alignment
+from mirror_analysis.probing.probes import Recording, record
 
 N_UNITS = 30
 

@@ -15,7 +15,7 @@ from analyses import common, pipeline, table1
 from analyses.common import CacheVersionError, ReproduceConfig, reproduce_config
 from analyses.engines import run_seeds
 from mirror_analysis.probing.probes import CONDITIONS
-from mirror_analysis.probing.unit_classes import CLASSES
+from mirror_analysis.probing.units.classes import CLASSES
 
 
 def tiny_config(seeds: int = 1) -> ReproduceConfig:
@@ -90,7 +90,7 @@ def test_export_command_writes_one_nwb_file_per_seed(tmp_path, _isolated_cache, 
     """``mirror-analysis export`` on the quick preset's cache (filled by the test above)."""
     from analyses.export import file_name
     from mirror_analysis.cli import main
-    from mirror_analysis.probing.nwb_read import read_units
+    from mirror_analysis.probing.formats.nwb_read import read_units
     from mirror_analysis.probing.probes import read_nwb
 
     folder = tmp_path / "nwb"

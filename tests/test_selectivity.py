@@ -16,19 +16,19 @@ from scipy import stats
 from mirror_analysis import MirrorNetwork
 from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.maps import plot_eta_map, plot_preference_map
-from mirror_analysis.probing.probes import Recording, record
-from mirror_analysis.probing.responses import step_labels
-from mirror_analysis.probing.selectivity import (
-    anova_by_label,
-    episode_label_means,
-    unit_selectivity,
-)
-from mirror_analysis.probing.som_bindings import (
+from mirror_analysis.probing.maps.bindings import (
     action_topography,
     behaviour_purity_test,
     som_preferences,
 )
-from mirror_analysis.probing.som_quality import som_quality, winner_stability
+from mirror_analysis.probing.maps.quality import som_quality, winner_stability
+from mirror_analysis.probing.maps.selectivity import (
+    anova_by_label,
+    episode_label_means,
+    unit_selectivity,
+)
+from mirror_analysis.probing.probes import Recording, record
+from mirror_analysis.probing.responses import step_labels
 
 BASE = 1.0 / 65.0
 

@@ -16,26 +16,31 @@ from conftest import tiny_network_config, toy_pair
 from mirror_analysis import ACTIONS, MirrorNetwork, NetworkConfig
 from mirror_analysis.model.config import HMConfig, SOMConfig
 from mirror_analysis.model.encoding import WORDS, encode_vision
-from mirror_analysis.probing.f6_switch import exclusive_winners, preferring_units, switch_margin
-from mirror_analysis.probing.output_potent import direct_projection, output_gains, target_action
 from mirror_analysis.probing.stimulation import (
     STIM_MODES,
     STIM_SITES,
+    action_criterion,
     check_doses,
     clamp_levels,
+    direct_projection,
+    dose_response,
+    dose_thresholds,
+    electrode_survey,
+    exclusive_winners,
+    fit_threshold,
+    logistic,
     observed_quantile,
+    output_gains,
     performance_context,
+    preferring_units,
     resting_context,
+    set_curves,
     stimulate,
     stimulation,
+    stimulation_sets,
+    switch_margin,
+    target_action,
 )
-from mirror_analysis.probing.stimulation_doses import (
-    action_criterion,
-    dose_response,
-    electrode_survey,
-)
-from mirror_analysis.probing.stimulation_sets import set_curves, stimulation_sets
-from mirror_analysis.probing.stimulation_thresholds import dose_thresholds, fit_threshold, logistic
 from mirror_analysis.stats.claims import evaluate
 
 DOSES = (0.0, 0.5, 1.0, 3.0, 10.0)

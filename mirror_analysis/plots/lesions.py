@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from mirror_analysis._validation import check_table
 from mirror_analysis.model.encoding import ACTIONS, WORDS
 from mirror_analysis.plots.paper import CMAP, recognition_heatmap
-from mirror_analysis.probing.lesion_scoring import METRICS, TESTS
+from mirror_analysis.probing.lesions.scoring import METRICS, TESTS
 from mirror_analysis.stats.summary import summarise
 
 LABELS = {
@@ -51,10 +51,10 @@ def plot_ablation_curves(
     Parameters
     ----------
     data
-        :func:`mirror_analysis.probing.lesion_curves.ablation_curves` output (``order, repeat,
+        :func:`mirror_analysis.probing.lesions.curves.ablation_curves` output (``order, repeat,
         fraction, test, behaviour, value``; ``seed`` optional).
     chance
-        :func:`mirror_analysis.probing.lesion_scoring.chance_levels` output, drawn dashed.
+        :func:`mirror_analysis.probing.lesions.scoring.chance_levels` output, drawn dashed.
     behaviour
         Which behaviour's scores to show (``'all'``: every step).
     random
@@ -125,10 +125,10 @@ def plot_class_lesions(
     Parameters
     ----------
     data
-        :func:`mirror_analysis.probing.lesion_dissociation.class_lesions` output (``kind, lesion,
+        :func:`mirror_analysis.probing.lesions.dissociation.class_lesions` output (``kind, lesion,
         test, behaviour, value``; ``seed`` optional): random controls are averaged per seed first.
     chance
-        :func:`mirror_analysis.probing.lesion_scoring.chance_levels` output, drawn dotted.
+        :func:`mirror_analysis.probing.lesions.scoring.chance_levels` output, drawn dotted.
     behaviour
         Which behaviour's scores to show.
 
@@ -193,7 +193,7 @@ def plot_dissociation(data: pd.DataFrame) -> Figure:
     Parameters
     ----------
     data
-        :func:`mirror_analysis.probing.lesion_dissociation.lesion_deficits` output (``kind, lesion,
+        :func:`mirror_analysis.probing.lesions.dissociation.lesion_deficits` output (``kind, lesion,
         performance_deficit, recognition_deficit``; ``seed`` optional).
 
     Returns
@@ -266,7 +266,7 @@ def plot_field_lesions(data: pd.DataFrame, *, value: str = "deficit") -> Figure:
     Parameters
     ----------
     data
-        :func:`mirror_analysis.probing.lesion_performance.action_deficits` output (``field, action,
+        :func:`mirror_analysis.probing.lesions.performance.action_deficits` output (``field, action,
         deficit``; ``seed`` optional): rows are the lesioned motor unit's field, columns the
         teacher's action whose errors per 1000 steps changed.
     value

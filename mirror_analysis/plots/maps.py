@@ -1,8 +1,8 @@
 """Selectivity maps on the HM (F5, 32 x 32) and SOM (F6, 24 x 24) sheets.
 
 Every function takes its long-form table as ``data`` (one row per unit, with ``row`` and
-``col``; :func:`mirror_analysis.probing.selectivity.unit_selectivity` or
-:func:`~mirror_analysis.probing.som_bindings.som_preferences`), draws one panel per value of
+``col``; :func:`mirror_analysis.probing.maps.selectivity.unit_selectivity` or
+:func:`~mirror_analysis.probing.maps.bindings.som_preferences`), draws one panel per value of
 ``facet`` and returns a :class:`matplotlib.figure.Figure` without showing it.
 """
 
@@ -60,9 +60,10 @@ def plot_preference_map(
     ----------
     data
         Long-form per-unit table of one area. With a ``label`` column (a
-        :func:`~mirror_analysis.probing.selectivity.unit_selectivity` table) the rows of ``label``
+        :func:`~mirror_analysis.probing.maps.selectivity.unit_selectivity` table) the rows of
+        ``label``
         are drawn with ``preferred='preferred'`` and ``strength='preference_index'``; for a
-        :func:`~mirror_analysis.probing.som_bindings.som_preferences` table the defaults are
+        :func:`~mirror_analysis.probing.maps.bindings.som_preferences` table the defaults are
         ``preferred_<label>`` and ``<label>_index``.
     label
         ``'behaviour'`` (colours of WORDS) or ``'action'`` (colours of ACTIONS).
@@ -120,7 +121,7 @@ def plot_eta_map(
 ) -> Figure:
     """Eta-squared (or any per-unit ``value`` in [0, 1]) on the sheet, one panel per facet.
 
-    ``data`` is a :func:`~mirror_analysis.probing.selectivity.unit_selectivity` table, whose
+    ``data`` is a :func:`~mirror_analysis.probing.maps.selectivity.unit_selectivity` table, whose
     eta-squared comes from a one-way ANOVA on trial means (episode means for the behaviour,
     episode x action means for the action); units with NaN (no variance) are grey.
     """

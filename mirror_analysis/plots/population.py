@@ -1,8 +1,9 @@
 """Figures of the population analyses: decoding with chance, RDMs, subspace alignment.
 
 Each function takes the long-form table of its analysis as ``data``
-(:mod:`mirror_analysis.probing.decoding`, :mod:`~mirror_analysis.probing.rsa`,
-:mod:`~mirror_analysis.probing.subspaces`; any number of seeds; means over seeds are drawn,
+(:mod:`mirror_analysis.probing.population.decoding`, :mod:`~mirror_analysis.probing.population.rsa`,
+:mod:`~mirror_analysis.probing.population.subspaces`; any number of seeds; means over seeds are
+drawn,
 seeds as dots) and returns a :class:`matplotlib.figure.Figure` without showing it.
 """
 
@@ -87,7 +88,7 @@ def plot_rdms(
 ) -> Figure:
     """RDM heatmaps (mean over seeds) of the (behaviour, action) cells, one per condition.
 
-    ``data`` is :func:`~mirror_analysis.probing.rsa.condition_rdms` output; with a
+    ``data`` is :func:`~mirror_analysis.probing.population.rsa.condition_rdms` output; with a
     ``pattern`` column, one panel per condition's response RDM, then (``vision`` naming a
     condition) the vision-code RDM of that condition's cells, the model RDM the partial RSA
     controls for (``vision=None``: no such panel).

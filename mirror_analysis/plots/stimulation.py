@@ -62,7 +62,7 @@ def plot_dose_response(
     ``data`` is long form (e.g. one row per seed, set kind, site, context and dose); a line
     is the mean over the rows of each point, the band its standard deviation. With
     ``thresholds`` (columns ``hue, col, row, threshold, status``, as from
-    :func:`~mirror_analysis.probing.stimulation_thresholds.dose_thresholds`) the median
+    :func:`~mirror_analysis.probing.stimulation.thresholds.dose_thresholds`) the median
     reached threshold of each line is drawn as a dotted vertical line.
     """
     data = check_table(data, [value, x, hue, col, row])
@@ -194,7 +194,7 @@ def plot_survey_maps(
     """Microstimulation maps: per site, the smallest dose at which a unit alone evokes a change.
 
     ``data`` is long form (``site, unit, dose, value``, e.g. from
-    :func:`~mirror_analysis.probing.stimulation_doses.electrode_survey`, one seed);
+    :func:`~mirror_analysis.probing.stimulation.doses.electrode_survey`, one seed);
     ``shapes`` maps each site to its sheet ``(n_rows, n_cols)``; ``dose`` names the dose
     column (e.g. a relative dose). Each panel has its own scale; units that never evoke one
     are left white.

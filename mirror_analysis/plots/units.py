@@ -1,4 +1,4 @@
-"""Figures of the unit classification (:mod:`mirror_analysis.probing.classify`).
+"""Figures of the unit classification (:mod:`mirror_analysis.probing.units`).
 
 Each function takes its long-form table as ``data`` (seaborn style), returns a
 :class:`matplotlib.figure.Figure` and never shows it. Classes have fixed categorical
@@ -19,8 +19,8 @@ from matplotlib.patches import Patch
 
 from mirror_analysis._validation import check_table
 from mirror_analysis.model.encoding import ACTIONS
-from mirror_analysis.probing.congruence import CONGRUENCE
-from mirror_analysis.probing.unit_classes import CLASSES, DEFINITIONS, PREVIOUS_CLASSES
+from mirror_analysis.probing.units.classes import CLASSES, DEFINITIONS, PREVIOUS_CLASSES
+from mirror_analysis.probing.units.congruence import CONGRUENCE
 
 CLASS_COLOURS = {
     "mirror": "#1b9e77",
@@ -51,7 +51,7 @@ def plot_class_map(
 ) -> Figure:
     """The unit classes on the HM sheet: one panel per (observation condition, seed).
 
-    ``data`` is the frame of :func:`~mirror_analysis.probing.unit_classes.classify_units` (columns
+    ``data`` is the frame of :func:`~mirror_analysis.probing.units.classes.classify_units` (columns
     ``seed, observation, row, col, cls``). If it has ``rf_<action>`` columns, each motor
     unit's receptive field is outlined in its colour.
     """
@@ -99,7 +99,7 @@ def plot_class_map(
 def plot_class_proportions(data: pd.DataFrame, *, value: str = "fraction") -> Figure:
     """Class proportions with and without the teacher's motor input across seeds.
 
-    ``data`` is :func:`~mirror_analysis.probing.class_tables.class_proportions` (``seed,
+    ``data`` is :func:`~mirror_analysis.probing.units.tables.class_proportions` (``seed,
     observation, cls`` and ``value``): bars are the mean over seeds, dots the seeds.
     """
     frame = check_table(data, ["seed", "definition", "cls", value])
@@ -147,7 +147,7 @@ def plot_class_proportions(data: pd.DataFrame, *, value: str = "fraction") -> Fi
 def plot_overlap(data: pd.DataFrame, *, bins: int = 30) -> Figure:
     """Histogram of the per-unit recognition-performance overlap index, by class.
 
-    ``data`` is the frame of :func:`~mirror_analysis.probing.unit_classes.classify_units`
+    ``data`` is the frame of :func:`~mirror_analysis.probing.units.classes.classify_units`
     (``observation,
     cls, overlap``); one panel per observation condition, units with an undefined index
     (constant activity) left out.
@@ -185,7 +185,7 @@ def plot_overlap(data: pd.DataFrame, *, bins: int = 30) -> Figure:
 def plot_congruence(data: pd.DataFrame) -> Figure:
     """Mirror units per congruence category against the state-matched null.
 
-    ``data`` is :func:`~mirror_analysis.probing.congruence.congruence_counts` (``by, states,
+    ``data`` is :func:`~mirror_analysis.probing.units.congruence.congruence_counts` (``by, states,
     category, count, null_mean, null_low, null_high``; several seeds allowed): one panel per
     (tuning variable, states); bars are the mean count over seeds, diamonds the mean null
     count with its 95 % range.

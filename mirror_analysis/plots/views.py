@@ -27,11 +27,11 @@ from mirror_analysis.model.encoding import WORDS
 from mirror_analysis.plots.maps import ACTION_COLOURS, BEHAVIOUR_COLOURS, _one_seed
 from mirror_analysis.plots.paper import CMAP
 from mirror_analysis.plots.units import CLASS_COLOURS
-from mirror_analysis.probing.unit_classes import CLASSES
-from mirror_analysis.probing.view_frames import ALL
+from mirror_analysis.probing.units.classes import CLASSES
+from mirror_analysis.probing.views.frames import ALL
 from mirror_analysis.stats.summary import summarise
 
-#: Colour of the whole population (:data:`mirror_analysis.probing.view_frames.ALL`).
+#: Colour of the whole population (:data:`mirror_analysis.probing.views.frames.ALL`).
 ALL_COLOUR = "0.15"
 #: Line styles of the conditions in trajectories and tuning curves.
 CONDITION_STYLES = {"observation": "-", "execution": "--", "vision_only": ":"}
@@ -84,8 +84,9 @@ def plot_time_courses(
 ) -> Figure:
     """Event-aligned time courses: one panel per (event, population), one line per condition.
 
-    ``data`` is :func:`mirror_analysis.probing.time_courses.time_courses` output; ``behaviour``
-    chooses the episodes' behaviour (:data:`~mirror_analysis.probing.view_frames.ALL`: every
+    ``data`` is :func:`mirror_analysis.probing.views.time_courses.time_courses` output;
+    ``behaviour``
+    chooses the episodes' behaviour (:data:`~mirror_analysis.probing.views.frames.ALL`: every
     one). Lines are means over seeds, bands 95 % intervals over seeds; the dotted line marks
     the event (lag 0).
     """
@@ -134,9 +135,10 @@ def plot_raster(
 ) -> Figure:
     """Unit x step heatmaps of one seed, one panel per condition (strong = dark).
 
-    ``data`` is :func:`mirror_analysis.probing.rasters.unit_raster` output (rows: units in their
+    ``data`` is :func:`mirror_analysis.probing.views.rasters.unit_raster` output (rows: units in
+    their
     ``order``, with a strip of their class and of their preferred label at the left) or
-    :func:`mirror_analysis.probing.rasters.class_raster` output (rows: class populations).
+    :func:`mirror_analysis.probing.views.rasters.class_raster` output (rows: class populations).
     Columns are steps; thin lines separate episodes, labelled with their behaviour.
     """
     frame = _one_seed(check_table(data, ["condition", "order", "t", "episode", "value"]), seed)
@@ -201,7 +203,7 @@ def plot_trajectories(
 ) -> Figure:
     """Mean population trajectories of one seed in its shared PC plane, one panel per area.
 
-    ``data`` is :func:`mirror_analysis.probing.time_courses.population_trajectories` output:
+    ``data`` is :func:`mirror_analysis.probing.views.time_courses.population_trajectories` output:
     one colour per behaviour, one line style per condition (observation solid, execution dashed); a
     dot marks the onset (step 0), a cross the last step drawn.
     """
@@ -247,7 +249,7 @@ def plot_trajectories(
 def plot_tuning_curves(data: pd.DataFrame, *, hue: str | None = None) -> Figure:
     """Tuning curves: one panel per (condition, feature), one line per ``hue``.
 
-    ``data`` is :func:`mirror_analysis.probing.tuning.tuning_curves` output (``hue`` default
+    ``data`` is :func:`mirror_analysis.probing.views.tuning.tuning_curves` output (``hue`` default
     ``'unit'``) or class means of it (a ``cls`` column; ``hue`` default ``'cls'``), with
     ``centre`` the bin centres. Lines are means over seeds, bands 95 % intervals over seeds.
     """
@@ -298,7 +300,7 @@ def plot_observation_execution(
 ) -> Figure:
     """Each unit's observation response against its execution response, by class.
 
-    ``data`` is :func:`mirror_analysis.probing.tuning.observation_execution` output; ``x`` and
+    ``data`` is :func:`mirror_analysis.probing.views.tuning.observation_execution` output; ``x`` and
     ``y`` name two of its tests. Dots are units (of every seed, or of ``seeds``), coloured by
     class; dashed lines mark zero and the diagonal.
     """

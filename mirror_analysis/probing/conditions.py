@@ -1,7 +1,8 @@
 """The conditions of a recording: what each presents to the network and what it can record.
 
 Below :mod:`mirror_analysis.probing.probes` (which records them) and the formats
-(:mod:`mirror_analysis.probing.export`, :mod:`mirror_analysis.probing.nwb`), which label the
+(:mod:`mirror_analysis.probing.formats.export`, :mod:`mirror_analysis.probing.formats.nwb`), which
+label the
 recordings with them. Conditions (DESIGN.md section 8):
 
 - ``observation``: recognition input, vision + the teacher's motor command, language silent;

@@ -8,8 +8,9 @@ read-only arrays for speed and a long-form pandas DataFrame (:data:`FRAME_COLUMN
 area, signal, unit, row, col, condition, behaviour, instruction, teacher_action,
 produced_action, x, y, phi, episode, step, value``) for analysis. A recording is written to
 the field's formats and read back from them (:func:`read_nwb`) through the format modules
-below this one (:mod:`mirror_analysis.probing.export`, :mod:`mirror_analysis.probing.nwb`,
-:mod:`mirror_analysis.probing.nwb_read`).
+below this one (:mod:`mirror_analysis.probing.formats.export`,
+:mod:`mirror_analysis.probing.formats.nwb`,
+:mod:`mirror_analysis.probing.formats.nwb_read`).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from mirror_analysis.probing.conditions import (
     PROBEABLE,
     RECOGNITION_CONDITIONS,
 )
-from mirror_analysis.probing.export import (
+from mirror_analysis.probing.formats.export import (
     PARQUET_KEY,
     perturbation_from_json,
     read_parquet_parts,
@@ -43,8 +44,8 @@ from mirror_analysis.probing.export import (
     to_xarray,
     trials_from_json,
 )
-from mirror_analysis.probing.nwb import write_nwb
-from mirror_analysis.probing.nwb_read import read_nwb_parts
+from mirror_analysis.probing.formats.nwb import write_nwb
+from mirror_analysis.probing.formats.nwb_read import read_nwb_parts
 
 TRIAL_COLUMNS = ("episode", "step", "behaviour", "vision_x", "vision_y", "vision_phi", "action")
 #: The columns of the long-form table (:meth:`Recording.to_frame`).
@@ -156,8 +157,8 @@ class Recording:
 
     The field's formats: :meth:`to_frame` (long-form pandas), :meth:`to_parquet` /
     :meth:`from_parquet`, :meth:`to_xarray`, :meth:`to_nwb` / :meth:`from_nwb` (the last
-    two need the ``[nwb]`` extra; :mod:`mirror_analysis.probing.export`,
-    :mod:`mirror_analysis.probing.nwb`, :mod:`mirror_analysis.probing.nwb_read`).
+    two need the ``[nwb]`` extra; :mod:`mirror_analysis.probing.formats.export`,
+    :mod:`mirror_analysis.probing.formats.nwb`, :mod:`mirror_analysis.probing.formats.nwb_read`).
     """
 
     seed: int
@@ -172,8 +173,9 @@ class Recording:
         cls, meta: dict[str, Any], arrays: list[np.ndarray], produced: dict[str, np.ndarray]
     ) -> Recording:
         """Assemble a read-only recording from a file's metadata
-        (:func:`~mirror_analysis.probing.export.recording_metadata`) and arrays (in the order
-        of ``meta['keys']``): the :class:`~mirror_analysis.probing.export.RecordingParts` a
+        (:func:`~mirror_analysis.probing.formats.export.recording_metadata`) and arrays (in the
+        order
+        of ``meta['keys']``): the :class:`~mirror_analysis.probing.formats.export.RecordingParts` a
         reader gives."""
         rec = cls(
             seed=int(meta["seed"]),
@@ -285,21 +287,23 @@ class Recording:
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Recording:
         """The recording :meth:`to_parquet` wrote, exactly (refuses other Parquet files with a
-        :class:`~mirror_analysis.probing.export.RecordingFileError`)."""
+        :class:`~mirror_analysis.probing.formats.export.RecordingFileError`)."""
         return cls.from_metadata(*read_parquet_parts(path))
 
     def to_xarray(self, units: pd.DataFrame | None = None) -> Any:
-        """A labelled ``xarray.Dataset`` (see :func:`mirror_analysis.probing.export.to_xarray`)."""
+        """A labelled ``xarray.Dataset``; see
+        :func:`~mirror_analysis.probing.formats.export.to_xarray`."""
         return to_xarray(self, units=units)
 
     def to_nwb(self, path: str | os.PathLike[str], **options: Any) -> Path:
-        """One NWB 2 file of this recording (see :func:`mirror_analysis.probing.nwb.write_nwb`)."""
+        """One NWB 2 file of this recording; see
+        :func:`~mirror_analysis.probing.formats.nwb.write_nwb`."""
         return write_nwb([self], path, **options)
 
     @classmethod
     def from_nwb(cls, path: str | os.PathLike[str], block: int = 0) -> Recording:
         """Recording ``block`` of an NWB file written by :meth:`to_nwb` (or
-        :func:`mirror_analysis.probing.nwb.write_nwb`), exactly as it was written."""
+        :func:`mirror_analysis.probing.formats.nwb.write_nwb`), exactly as it was written."""
         blocks = read_nwb(path)
         if not 0 <= block < len(blocks):
             raise ValueError(f"block {block!r} is not in {path}: it holds {len(blocks)} block(s)")
@@ -308,14 +312,14 @@ class Recording:
 
 def read_nwb(path: str | os.PathLike[str]) -> list[Recording]:
     """Every recording (block) of an NWB file written by
-    :func:`~mirror_analysis.probing.nwb.write_nwb`, exactly.
+    :func:`~mirror_analysis.probing.formats.nwb.write_nwb`, exactly.
 
     Raises
     ------
     RecordingFileError
         The file is not HDF5/NWB, or was not written by
-        :func:`~mirror_analysis.probing.nwb.write_nwb`
-        (:class:`~mirror_analysis.probing.export.RecordingFileError`).
+        :func:`~mirror_analysis.probing.formats.nwb.write_nwb`
+        (:class:`~mirror_analysis.probing.formats.export.RecordingFileError`).
     """
     return [Recording.from_metadata(*parts) for parts in read_nwb_parts(path)]
 
