@@ -26,6 +26,9 @@ from .report import Report
 from .subjects import RESULT_INPUTS, Subject
 from .table1 import summarise_over_seeds
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("reproduction", 60)
+
 NAME = "architectures"
 TITLE = "Architecture comparison (section 2.1, Fig. 2a)"
 MODELS = ("hierarchy", "one-step SOM", "one-step HM")

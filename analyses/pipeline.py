@@ -12,6 +12,7 @@ The pipeline knows the experiments by name (:data:`REPRODUCTION`, ``figures``,
 from __future__ import annotations
 
 import argparse
+import ast
 import functools
 import importlib
 import importlib.metadata
@@ -49,28 +50,47 @@ from .report import (
 )
 from .subjects import TRAINING_STAGES, Subject
 
+#: The groups of per-seed experiments, in report order.
+GROUPS = ("reproduction", "probing")
+
+
+def declared_sections(folder: Path = Path(__file__).parent) -> dict[str, tuple[str, ...]]:
+    """The experiment scripts of each group, in report order, as they declare themselves.
+
+    An experiment is one file, ``analyses/<name>.py``, whose top level states
+    ``SECTION = (group, rank)`` (a group of :data:`GROUPS`, an integer rank giving its place
+    in the report). The declarations are read from the source, without importing the
+    scripts (which sit above the pipeline).
+    """
+    found: dict[str, list[tuple[int, str]]] = {g: [] for g in GROUPS}
+    for path in sorted(folder.glob("*.py")):
+        for node in ast.parse(path.read_text(), str(path)).body:
+            if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == "SECTION" for t in node.targets
+            ):
+                group, rank = ast.literal_eval(node.value)
+                if group not in GROUPS or not isinstance(rank, int):
+                    raise ValueError(
+                        f"{path.name} declares SECTION = {(group, rank)!r}; expected (group, "
+                        f"integer rank) with a group of {GROUPS}"
+                    )
+                found[group].append((rank, path.stem))
+    for group, entries in found.items():
+        ranks = [rank for rank, _ in entries]
+        if len(set(ranks)) != len(ranks):
+            raise ValueError(
+                f"two experiments of {group!r} declare the same rank: {sorted(entries)}"
+            )
+    return {group: tuple(name for _, name in sorted(entries)) for group, entries in found.items()}
+
+
+_DECLARED = declared_sections()
 #: The experiments of the reproduction (``analyses/<name>.py``), imported when they run.
-REPRODUCTION = (
-    "training",
-    "recognition",
-    "table1",
-    "table1_readings",
-    "closed_loop",
-    "architectures",
-)
+REPRODUCTION = _DECLARED["reproduction"]
 #: Figures 3-6 of the paper (``analyses/figures.py``): one section from seed 0, no per-seed part.
 FIGURES = "figures"
 #: The probing experiments (``analyses/<name>.py``), imported when they run.
-PROBING = (
-    "probe_units",
-    "probe_selectivity",
-    "probe_population",
-    "probe_stimulation",
-    "probe_switch",
-    "probe_lesions",
-    "probe_errors",
-    "probe_views",
-)
+PROBING = _DECLARED["probing"]
 CLAIMS = "claims"
 #: Family-wise level of each kind of the claims registry (Holm).
 CLAIMS_ALPHA = 0.05

@@ -43,6 +43,9 @@ from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("probing", 70)
+
 NAME = "probe_errors"
 TITLE = "Error tables: Table 1 and recognition, per seed and under lesions"
 INTACT = "intact"

@@ -60,6 +60,9 @@ from .report import Report
 from .subjects import Subject
 from .table1 import states
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("probing", 60)
+
 NAME = "probe_lesions"
 TITLE = "Lesions: double dissociations, receptive-field lesions and ablation curves"
 

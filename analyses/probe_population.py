@@ -35,6 +35,9 @@ from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("probing", 30)
+
 NAME = "probe_population"
 TITLE = "Population analyses: decoding, representational similarity, subspaces"
 AREAS = ("HM", "SOM")

@@ -43,6 +43,9 @@ from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("probing", 20)
+
 NAME = "probe_selectivity"
 TITLE = "Selectivity maps of F5 (HM) and F6 (SOM)"
 #: A unit is called selective for a label when q < ALPHA and eta-squared >= LARGE_ETA

@@ -51,6 +51,9 @@ from .stimulation_tables import (
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("probing", 40)
+
 NAME = "probe_stimulation"
 TITLE = "Stimulation of F5: the paper's prediction, dose-response, direct path vs SOM loop"
 #: Random draws per motor field of each size-matched control set.

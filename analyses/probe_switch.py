@@ -52,6 +52,9 @@ from .stimulation_tables import RATE, effect
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("probing", 50)
+
 NAME = "probe_switch"
 TITLE = "The F6 switch: SOM vs HM stimulation, in open and closed loop"
 #: Size-matched random SOM sets per (trials, word) pair.

@@ -37,6 +37,9 @@ from .registry import section_values
 from .report import Report
 from .subjects import Subject
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("probing", 10)
+
 NAME = "probe_units"
 TITLE = "Probing: mirror, canonical, purely motor and visual units of the HM area (F5)"
 #: Motor receptive field: W_td of the motor row >= this fraction of the row's maximum

@@ -35,6 +35,9 @@ from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("probing", 80)
+
 NAME = "probe_views"
 TITLE = "Time-resolved views: time courses, rasters, trajectories, tuning curves"
 #: Settings where the issue is silent (docs/probe_views.md).

@@ -26,6 +26,9 @@ from .entry import entry_points
 from .report import Report
 from .subjects import Subject
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("reproduction", 30)
+
 NAME = "table1"
 TITLE = "Performance: Table 1"
 #: The primary reading of the paper's placements: the authors' own placement routine, with

@@ -36,6 +36,9 @@ from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("reproduction", 40)
+
 NAME = "table1_readings"
 TITLE = "Table 1: the readings of the paper's test"
 PRIMARY = table1.PRIMARY

@@ -12,6 +12,9 @@ from .entry import entry_points
 from .report import Report
 from .subjects import Subject
 
+#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+SECTION = ("reproduction", 10)
+
 NAME = "training"
 TITLE = "Training"
 

@@ -6,12 +6,12 @@ docs/architecture.md states the rules; these tests are what CI checks of them.
 from __future__ import annotations
 
 import re
+import subprocess
 import sys
 from pathlib import Path
 
 import grimp
 import pytest
-from importlinter.cli import lint_imports
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("mirror_analysis", "sim_bullet", "analyses")
@@ -28,11 +28,21 @@ def graph() -> grimp.ImportGraph:
         sys.path.remove(str(ROOT))
 
 
-def test_the_import_contracts_hold(monkeypatch):
-    """The contracts of ``[tool.importlinter]``: the layers and that no package has cycles."""
-    monkeypatch.chdir(ROOT)
-    monkeypatch.syspath_prepend(str(ROOT))
-    assert lint_imports(config_filename=str(ROOT / "pyproject.toml"), no_cache=True) == 0
+def test_the_import_contracts_hold():
+    """The contracts of ``[tool.importlinter]``: the layers and that no package has cycles.
+
+    In a process of its own: import-linter configures logging, which the tests' log capture
+    must not inherit.
+    """
+    code = (
+        "import sys; from importlinter.cli import lint_imports; "
+        "sys.exit(lint_imports(config_filename='pyproject.toml', no_cache=True))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "0 broken" in out.stdout
 
 
 def _cycles(graph: grimp.ImportGraph) -> list[list[str]]:
@@ -110,3 +120,20 @@ def test_long_modules_say_why(graph):
                 if not doc or "one topic" not in doc.group(1):
                     long.append(f"{path.relative_to(ROOT)} ({len(text.splitlines())} lines)")
     assert long == []
+
+
+def test_an_experiment_is_one_file_that_declares_its_section(tmp_path):
+    """A new ``analyses/<name>.py`` with ``SECTION = (group, rank)`` joins the report."""
+    from analyses.pipeline import PROBING, REPRODUCTION, declared_sections
+
+    assert declared_sections() == {"reproduction": REPRODUCTION, "probing": PROBING}
+    (tmp_path / "second.py").write_text('SECTION = ("probing", 20)\n')
+    (tmp_path / "first.py").write_text('"""A probe."""\n\nSECTION = ("probing", 10)\n')
+    (tmp_path / "helper.py").write_text("VALUE = 1\n")
+    assert declared_sections(tmp_path) == {"reproduction": (), "probing": ("first", "second")}
+    (tmp_path / "clash.py").write_text('SECTION = ("probing", 10)\n')
+    with pytest.raises(ValueError, match="same rank"):
+        declared_sections(tmp_path)
+    (tmp_path / "clash.py").write_text('SECTION = ("elsewhere", 30)\n')
+    with pytest.raises(ValueError, match="expected"):
+        declared_sections(tmp_path)

@@ -351,7 +351,9 @@ def test_bad_inputs_are_refused(built, classes):
         C.classify_units(rec, min_effect=-0.1)
     with pytest.raises(ValueError, match="motor_rf must be a boolean mask of shape"):
         C.classify_units(rec, motor_rf=np.ones((4, 10), bool))
-    with pytest.raises(ValueError, match=r"recording must be a mirror_analysis\.probes\.Recording"):
+    with pytest.raises(
+        ValueError, match=r"recording must be a mirror_analysis\.probing\.probes\.Recording"
+    ):
         C.classify_units({"arrays": {}})
     with pytest.raises(ValueError, match="unknown condition test 'dark'"):
         C.cell_modulation(rec, ["dark"])
