@@ -11,7 +11,9 @@ Tests (DESIGN.md section 7):
   SOM winner of ``[word, r1]``; step 2, ``r2`` = the winner's HM weights; the motor rows of
   ``W_td r2``; the most active motor unit.
 
-Both return every intermediate activation, batch-first, for the probing toolkit.
+Both return every intermediate activation, batch-first, for the probing toolkit; both are
+computed, stage by stage, by :mod:`mirror_analysis.model.passes`, the one definition of the
+passes (with perturbations, hooks and a pass from an earlier one).
 """
 
 from __future__ import annotations

@@ -19,9 +19,9 @@ performance and recognition, and each kind of lesion asks one question, in its o
   motor field (:func:`field_lesions`, :func:`action_deficits`, :func:`action_specificity`)
   and per path of the pass (:func:`path_lesions`).
 
-This module holds no code of its own: it gathers the public names of those four, so the
-analyses use the lesion toolkit as one module (``from mirror_analysis.probing import lesions
-as L``).
+The package's ``__init__`` holds no code of its own: it gathers the public names of those
+four, so the analyses use the lesion toolkit as one namespace (``from mirror_analysis.probing
+import lesions as L``).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
-"""The classification of HM ("F5") units as one namespace: its parts, read as ``classify.X``.
+"""The classification of HM ("F5") units, as one namespace over its parts.
 
-The classification is split by topic; this module is its entry point, so that ``from
-mirror_analysis.probing import classify as C`` reaches every public name of every part (the
+The classification is split by topic; this package is its entry point, so that ``from
+mirror_analysis.probing import units as C`` reaches every public name of every part (the
 report's ``probe_units`` section and the tests use it so). It holds no code of its own:
 
 - :mod:`mirror_analysis.probing.units.modulation`: the tested conditions and their references,

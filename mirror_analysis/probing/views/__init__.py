@@ -3,7 +3,7 @@
 Every view takes a :class:`~mirror_analysis.probing.probes.Recording` (and, where classes
 enter, the unit-class frame of :func:`mirror_analysis.probing.units.classes.classify_units`) and
 returns a long-form pandas DataFrame (``seed, area, signal, condition``, the view's keys,
-``value``). The views are split by topic; this module is their entry point, so that ``from
+``value``). The views are split by topic; this package is their entry point, so that ``from
 mirror_analysis.probing import views`` reaches every public name of every part (the report's
 ``probe_views`` section, the tutorial and the tests use it so). It holds no code of its own:
 
