@@ -20,8 +20,10 @@ import pyarrow
 from mirror_analysis import MirrorNetwork, NetworkConfig, preset
 from mirror_analysis._validation import check_table
 from mirror_analysis.model.config import PRESETS, CodeConfig
-from mirror_analysis.model.network import DEMONSTRATION_COLUMNS
-from mirror_analysis.model.network import check_demonstrations as check_network_demonstrations
+from mirror_analysis.model.demonstrations import DEMONSTRATION_COLUMNS
+from mirror_analysis.model.demonstrations import (
+    check_demonstrations as check_network_demonstrations,
+)
 from mirror_analysis.synthetic import toy_demonstrations
 
 from .cli_checks import check_output_file, run_interruptible, usage_error
@@ -124,7 +126,7 @@ def check_demonstrations(
 ) -> pd.DataFrame:
     """Refuse a demonstration table that training would fail on, naming what is wrong.
 
-    The checks of :func:`mirror_analysis.model.network.check_demonstrations` (columns, finite
+    The checks of :func:`mirror_analysis.model.demonstrations.check_demonstrations` (columns, finite
     vision columns inside the coded ranges, known actions and words, boolean direction
     changes), and at least 2 rows (80 % train, 20 % held out).
 

@@ -8,6 +8,7 @@ import pytest
 
 from mirror_analysis import MirrorNetwork, NetworkConfig, TrainingConfig, preset
 from mirror_analysis.model.config import HMConfig, SOMConfig
+from mirror_analysis.model.demonstrations import TrainingCodes
 from mirror_analysis.model.encoding import encode_vision, encode_word
 from mirror_analysis.model.modelfile import (
     SCHEMA_VERSION,
@@ -15,7 +16,6 @@ from mirror_analysis.model.modelfile import (
     read_model_file,
     write_model_file,
 )
-from mirror_analysis.model.network import TrainingCodes
 from mirror_analysis.synthetic import toy_demonstrations
 
 

@@ -127,3 +127,44 @@ def test_a_start_of_other_inputs_is_refused(trained):
         net.perform(vision[:5], words[:5], start=base)
     with pytest.raises(ValueError, match="Performance"):
         net.perform(vision, words, start=net.recognise(vision, encode_motor(actions)))
+
+
+def test_a_row_mask_limits_a_perturbation_to_some_rows(trained):
+    net, vision, words, _ = trained
+    n = len(vision)
+    some = np.zeros(n, dtype=bool)
+    some[::3] = True
+    base = net.perform(vision, words)
+    for p in (
+        Perturbation("HM.r1", np.arange(20), "current", 2.0, rows=some),
+        Perturbation("HM.r2", np.arange(20), "clamp", 0.9, rows=some),
+    ):
+        masked = net.perform(vision, words, perturbations=[p])
+        whole = net.perform(
+            vision, words, perturbations=[Perturbation(p.site, p.units, p.mode, p.value)]
+        )
+        field = "hm_r1" if p.site == "HM.r1" else "hm_r2"
+        np.testing.assert_array_equal(getattr(masked, field)[some], getattr(whole, field)[some])
+        np.testing.assert_array_equal(getattr(masked, field)[~some], getattr(base, field)[~some])
+    # one unit per row: row i clamps units[i] alone; every other value is the unperturbed one
+    units = np.array([3, 50, 7])
+    p = Perturbation("HM.r1", units, "clamp", 1.0, rows=np.eye(3, dtype=bool))
+    three = net.perform(vision[:3], words[:3], perturbations=[p])
+    plain = net.perform(vision[:3], words[:3]).hm_r1
+    expected = np.array(plain, copy=True)
+    expected[np.arange(3), units] = 1.0
+    np.testing.assert_array_equal(three.hm_r1, expected)
+
+
+def test_bad_row_masks_are_refused(trained):
+    net, vision, words, _ = trained
+    with pytest.raises(ValueError, match="rows must be a boolean array"):
+        Perturbation("HM.r1", [1, 2], "clamp", 0.5, rows=np.ones((4, 3), dtype=bool))
+    with pytest.raises(ValueError, match="rows must be a boolean array"):
+        Perturbation("HM.r1", [1, 2], "clamp", 0.5, rows=np.ones(4))
+    with pytest.raises(ValueError, match="distinct"):
+        Perturbation("HM.r1", [1, 1], "clamp", 0.5, rows=np.ones((4, 2), dtype=bool))
+    with pytest.raises(ValueError, match="row mask of 4 rows"):
+        net.perform(
+            vision, words, perturbations=[Perturbation("HM.r1", [1], rows=np.ones(4, bool))]
+        )

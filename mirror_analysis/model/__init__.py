@@ -7,6 +7,8 @@
 - :mod:`~mirror_analysis.model.hm`: the Helmholtz-machine area (wake-sleep).
 - :mod:`~mirror_analysis.model.som`: the self-organising map area.
 - :mod:`~mirror_analysis.model.kernels`: the compiled training loops of both areas.
+- :mod:`~mirror_analysis.model.demonstrations`: demonstration tables as training codes, checked
+  whole and encoded a chunk at a time.
 - :mod:`~mirror_analysis.model.network`: the hierarchy (training, model files).
 - :mod:`~mirror_analysis.model.passes`: the recognition and performance passes, stage by
   stage, with the perturbation sites and hooks every probe and perturbation runs through.

@@ -19,8 +19,7 @@ passes (with perturbations, hooks and a pass from an earlier one).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -34,10 +33,14 @@ from mirror_analysis._validation import (
 )
 from mirror_analysis._version import __version__
 from mirror_analysis.model import passes
-from mirror_analysis.model.config import CodeConfig, NetworkConfig
+from mirror_analysis.model.config import NetworkConfig
+from mirror_analysis.model.demonstrations import (
+    DEMONSTRATION_COLUMNS,
+    CodeStream,
+    TrainingCodes,
+    check_demonstrations,
+)
 from mirror_analysis.model.encoding import (
-    ACTIONS,
-    WORDS,
     encode_motor,
     encode_vision,
     encode_word,
@@ -55,88 +58,6 @@ from mirror_analysis.model.perturb import Perturbation, PerturbationSet
 from mirror_analysis.model.som import SOMArea
 
 MODEL_FORMAT = "mirror-analysis/MirrorNetwork"
-DEMONSTRATION_COLUMNS = ("vision_x", "vision_y", "vision_phi", "action", "behaviour")
-
-
-@dataclass(frozen=True)
-class TrainingCodes:
-    """Encoded training streams: one row per control step."""
-
-    vision: np.ndarray
-    motor: np.ndarray
-    language: np.ndarray
-    lr_scale: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.vision)
-
-    def rows(self, rows: np.ndarray) -> TrainingCodes:
-        """The codes of the given rows."""
-        return TrainingCodes(
-            self.vision[rows], self.motor[rows], self.language[rows], self.lr_scale[rows]
-        )
-
-
-@dataclass(frozen=True)
-class CodeStream:
-    """Training codes of a demonstration stream, encoded on demand, a chunk at a time.
-
-    ``stream(steps)`` gives the codes of training steps ``steps``, which take the rows in
-    order and cycle (row ``step % n_rows``). The layers train from it chunk by chunk, so
-    a 500,000-step stream is never held encoded (its float64 codes would take 720 MB).
-    Encoding is row by row, so a chunk's codes equal the rows of the whole stream's.
-    """
-
-    n_rows: int
-    encode: Callable[[np.ndarray], TrainingCodes]
-
-    def __call__(self, steps: np.ndarray) -> TrainingCodes:
-        return self.encode(np.asarray(steps) % self.n_rows)
-
-
-def check_demonstrations(
-    data: object, codes: CodeConfig | None = None, what: str = "demonstration table"
-) -> pd.DataFrame:
-    """Refuse a demonstration table that encoding would fail on, naming what is wrong.
-
-    Cheap checks of every row: the columns of :data:`DEMONSTRATION_COLUMNS`, finite
-    numeric vision columns, ``vision_x`` and ``vision_y`` inside the coded ranges of
-    ``codes`` (default :class:`~mirror_analysis.model.config.CodeConfig`), known actions and
-    words, and a boolean ``direction_change`` where present.
-
-    Raises
-    ------
-    ValueError
-        Naming ``what``, the column, the first bad value and what was expected.
-    """
-    table = check_table(data, DEMONSTRATION_COLUMNS, what)
-    c = codes if codes is not None else CodeConfig()
-    for col, bounds in (("vision_x", c.x_range), ("vision_y", c.y_range), ("vision_phi", None)):
-        values = as_float_array(table[col].to_numpy(), f"{what} column {col!r}")
-        if bounds is not None:
-            outside = (values < bounds[0]) | (values > bounds[1])
-            if outside.any():
-                row = int(np.flatnonzero(outside)[0])
-                raise ValueError(
-                    f"{what} column {col!r} holds {float(values[row])!r} (row {row}); expected "
-                    f"values in [{bounds[0]}, {bounds[1]}]"
-                )
-    for col, names in (("action", ACTIONS), ("behaviour", WORDS)):
-        known = table[col].isin(names).to_numpy()
-        if not known.all():
-            row = int(np.flatnonzero(~known)[0])
-            raise ValueError(
-                f"{what} column {col!r} holds {table[col].iloc[row]!r:.80} (row {row}); "
-                f"expected one of {names}"
-            )
-    if "direction_change" in table.columns:
-        flags = table["direction_change"]
-        if not (pd.api.types.is_bool_dtype(flags) or flags.isin([0, 1]).all()):
-            bad = flags[~flags.isin([0, 1])].iloc[0]
-            raise ValueError(
-                f"{what} column 'direction_change' holds {bad!r}; expected true or false"
-            )
-    return table
 
 
 class MirrorNetwork:
@@ -192,7 +113,8 @@ class MirrorNetwork:
     def code_stream(self, data: pd.DataFrame | TrainingCodes) -> CodeStream:
         """The training codes of a demonstration table (or of codes), encoded on demand.
 
-        The table is checked whole first (:func:`check_demonstrations`), codes by their
+        The table is checked whole first
+        (:func:`~mirror_analysis.model.demonstrations.check_demonstrations`), codes by their
         shapes and values, so bad input is refused before any training starts.
         """
         if isinstance(data, TrainingCodes):
@@ -347,8 +269,11 @@ class MirrorNetwork:
         return net
 
     # -- tests of the network ------------------------------------------------------------
-    def perturbations(self, perturbations: Iterable[Perturbation]) -> PerturbationSet:
-        """``perturbations`` checked against this network's sheet sizes."""
+    def perturbations(
+        self, perturbations: Iterable[Perturbation], n_rows: int | None = None
+    ) -> PerturbationSet:
+        """``perturbations`` checked against this network's sheet sizes (and, given
+        ``n_rows``, their row masks against a batch of that many rows)."""
         lay = self.layout
         sizes = {
             "HM.r": lay.n_hidden,
@@ -358,7 +283,7 @@ class MirrorNetwork:
             "motor.output": lay.n_motor,
             "language.top_down": lay.n_language,
         }
-        return PerturbationSet(perturbations, sizes)
+        return PerturbationSet(perturbations, sizes, n_rows)
 
     def recognise(
         self,

@@ -188,15 +188,14 @@ def _distances_from(
     start_d: np.ndarray,
     start_r: np.ndarray,
     r: np.ndarray,
-    i: Callable,
     touched: np.ndarray | None,
 ) -> np.ndarray:
     """The SOM distances of the HM activation ``r``, from ``start``'s of ``start_r``.
 
-    Rows where ``r`` changed in few units: ``|w_k - x'|^2 = |w_k - x|^2 + sum_j (x'_j^2 -
-    x_j^2) - 2 (x'_j - x_j) w_kj`` over the changed units ``j`` (float64); in many units: the
-    distances of the rows' input ``i(rows)`` computed again. ``touched``: the units of ``r``
-    that can differ from ``start_r`` (None: any).
+    Rows where ``r`` changed: ``|w_k - x'|^2 = |w_k - x|^2 + sum_j (x'_j^2 - x_j^2) - 2 (x'_j -
+    x_j) w_kj`` over the changed units ``j`` (float64; a row changed in one unit is exact and
+    computed alone, whatever the batch). ``touched``: the units of ``r`` that can differ from
+    ``start_r`` (None: any).
     """
     change = _changes(r, start_r, touched)
     if change is None:
@@ -204,9 +203,6 @@ def _distances_from(
     rows, cols = change
     som, hidden = net.som, net.layout.hidden
     d = np.array(start_d, copy=True)
-    if 2 * cols.size >= som.n_inputs:
-        d[rows] = som.distances(i(rows))
-        return d
     every = bool(rows.all())
     take = (slice(None), cols) if every else np.ix_(rows, cols)
     new = np.asarray(r[take], dtype=np.float64)
@@ -256,9 +252,9 @@ def _reconstruction_from(
     plain: bool,
     touched: np.ndarray | None,
 ) -> np.ndarray:
-    """``W_td r2`` from ``start``'s: computed again where the winner changed (once per new
-    winner when ``plain``: ``r2`` is then the winner's HM weights), updated by the changed
-    units' columns of ``W_td`` where only a few units of ``r2`` changed (float64).
+    """``W_td r2`` from ``start``'s: computed again where the winner changed (when ``plain``,
+    ``r2`` is the winner's HM weights: read from every SOM unit's reconstruction), updated by
+    the changed units' columns of ``W_td`` where only a few units of ``r2`` changed (float64).
     ``touched``: the units of ``r2`` a perturbation can change where the winner did not."""
     hm = net.hm
     again = np.asarray(winner) != np.asarray(start.som_winner)
@@ -267,9 +263,8 @@ def _reconstruction_from(
         return np.asarray(start.reconstruction)
     recon = np.array(start.reconstruction, copy=True)
     if again.any():
-        if plain:
-            units, which = np.unique(winner[again], return_inverse=True)
-            recon[again] = hm.reconstruct(net.som.W[units, net.layout.hidden])[which]
+        if plain:  # every SOM unit's reconstruction, one product of one shape: row by row
+            recon[again] = hm.reconstruct(net.som.W[:, net.layout.hidden])[winner[again]]
         else:
             recon[again] = hm.reconstruct(r2[again])
     if change is None:
@@ -277,13 +272,10 @@ def _reconstruction_from(
     rows, cols = change
     rows &= ~again
     if rows.any():
-        if 2 * cols.size >= hm.n_hidden:
-            recon[rows] = hm.reconstruct(r2[rows])
-        else:
-            at = np.ix_(rows, cols)
-            delta = np.asarray(r2[at], np.float64) - np.asarray(start.hm_r2[at], np.float64)
-            W = np.asarray(hm.W_td[:, cols], dtype=np.float64)
-            recon[rows] = np.asarray(recon[rows], dtype=np.float64) + delta @ W.T
+        at = np.ix_(rows, cols)
+        delta = np.asarray(r2[at], np.float64) - np.asarray(start.hm_r2[at], np.float64)
+        W = np.asarray(hm.W_td[:, cols], dtype=np.float64)
+        recon[rows] = np.asarray(recon[rows], dtype=np.float64) + delta @ W.T
     return recon
 
 
@@ -300,29 +292,26 @@ def hm_response(
     From the input ``z`` (``r = f(W_bu z + current)``), or, for the step-2 activation ``r``
     that has no explicit net input, ``f(f^-1(r) + current)`` on the driven units
     (:mod:`mirror_analysis.model.perturb`). Without a current this is the unperturbed pass.
-    ``start_r``: the activation from ``z`` in an earlier pass of the same inputs; only the
-    driven units' net input is then computed.
+    ``start_r``: the activation from ``z`` in an earlier pass of the same inputs; the driven
+    units' net input is then read back from it, ``f^-1(start_r)``, unit by unit (so each row
+    is computed alone, whatever the batch).
     """
     hm = net.hm
     injected = at.current(site)
-    if r is None:
-        if injected is None:
-            return hm.infer(z) if start_r is None else start_r
-        cols, current = injected
-        if start_r is not None:
-            r = np.array(start_r, copy=True)
-            r[:, cols] = hm.transfer(hm.net_input(z, cols) + current.astype(hm.dtype))
+    if injected is None:
+        if r is not None:
             return r
+        return hm.infer(z) if start_r is None else start_r
+    cols, current, driven = injected
+    if r is None and start_r is None:
         u = hm.net_input(z)
         r = hm.transfer(u)
-        r[:, cols] = hm.transfer(u[:, cols] + current.astype(u.dtype))
-        return r
-    if injected is None:
-        return r
-    cols, current = injected
-    r = np.array(r, dtype=hm.dtype, copy=True)
-    u = hm.inverse_transfer(r[:, cols])
-    r[:, cols] = hm.transfer(u + current.astype(u.dtype))
+        u = u[:, cols]
+    else:
+        r = np.array(start_r if r is None else r, dtype=hm.dtype, copy=True)
+        u = hm.inverse_transfer(r[:, cols])
+    new = hm.transfer(u + current.astype(u.dtype))
+    r[:, cols] = new if driven is None else np.where(driven, new, r[:, cols])
     return r
 
 
@@ -341,7 +330,7 @@ def recognise(
     v, single = as_batch(vision, "vision", lay.n_vision)
     n = len(v)
     m = motor_rows(motor, n, net.config.codes)
-    at = net.perturbations(perturbations)
+    at = net.perturbations(perturbations, n)
     run = _Run(RECOGNITION_STAGES, at, hooks, start, Recognition, n)
     z = np.concatenate([v, m], axis=1)
 
@@ -362,7 +351,6 @@ def recognise(
                 start.som_distance,
                 start.hm_r,
                 r,
-                lambda k: som_input(r[k]),
                 _touched(run, "HM.r"),
             ),
         )
@@ -400,12 +388,12 @@ def perform(
     v, single = as_batch(vision, "vision", lay.n_vision)
     n = len(v)
     lang = language_rows(word, n, net.config.codes)
-    at = net.perturbations(perturbations)
+    at = net.perturbations(perturbations, n)
     run = _Run(PERFORMANCE_STAGES, at, hooks, start, Performance, n)
     z1 = np.concatenate([v, np.zeros((n, lay.n_motor))], axis=1)
 
-    def som_input(r1: np.ndarray, rows: slice | np.ndarray = slice(None)) -> np.ndarray:
-        return np.concatenate([lang[rows].astype(r1.dtype), r1], axis=1)
+    def som_input(r1: np.ndarray) -> np.ndarray:
+        return np.concatenate([lang.astype(r1.dtype), r1], axis=1)
 
     if start is None:
         r1 = run("HM.r1", hm_response(net, at, "HM.r1", z1))
@@ -422,7 +410,6 @@ def perform(
                 start.som_distance,
                 start.hm_r1,
                 r1,
-                lambda k: som_input(r1[k], k),
                 _touched(run, "HM.r1"),
             ),
         )

@@ -32,7 +32,9 @@ Modes:
 
 ``value`` is one number or one number per unit (e.g. each unit clamped to its own observed
 maximum). Currents act first (they change the net input); the other modes act on the
-output, in the order given, so a clamp or a silence overrides a current.
+output, in the order given, so a clamp or a silence overrides a current. ``rows`` limits a
+perturbation to some rows of a batch (trials interleaved with unperturbed ones, or one unit
+per row in an electrode survey); the other rows keep their unperturbed value exactly.
 
 The passes (:mod:`mirror_analysis.model.passes`) apply them at each site, so
 :meth:`MirrorNetwork.recognise`, :meth:`~MirrorNetwork.perform` and
@@ -81,12 +83,17 @@ class Perturbation:
         (net-input units); ignored by ``silence``. One number, or a 1-D array of one number
         per unit in the order of ``units`` (then ``units`` must be distinct). Finite, except
         that a SOM distance may be clamped to ``-inf`` (the unit wins).
+    rows
+        None (every row of a batch), or a boolean array: ``(n_rows,)`` the rows it acts on,
+        or ``(n_rows, len(units))`` the rows each unit is perturbed in (then ``units`` must be
+        distinct). A pass refuses a batch of another number of rows.
     """
 
     site: str
     units: np.ndarray
     mode: str = "clamp"
     value: float | np.ndarray = 1.0
+    rows: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.site not in SITES:
@@ -116,18 +123,40 @@ class Perturbation:
         units = units.astype(np.int64)
         value = self._value(units)
         order = np.argsort(units, kind="stable")
-        if isinstance(value, np.ndarray):
+        rows = self._rows(units)
+        if isinstance(value, np.ndarray) or (rows is not None and rows.ndim == 2):
             if np.unique(units).size != units.size:
                 raise ValueError(
-                    "a perturbation with one value per unit needs distinct units, got repeated "
-                    f"unit indices in {self.site}"
+                    "a perturbation with one value or one row mask per unit needs distinct "
+                    f"units, got repeated unit indices in {self.site}"
                 )
+        if isinstance(value, np.ndarray):
             value = value[order]
             value.setflags(write=False)
+        if rows is not None:
+            rows = np.ascontiguousarray(rows[:, order] if rows.ndim == 2 else rows)
+            rows.setflags(write=False)
         units = np.unique(units)
         units.setflags(write=False)
         object.__setattr__(self, "units", units)
         object.__setattr__(self, "value", value)
+        object.__setattr__(self, "rows", rows)
+
+    def _rows(self, units: np.ndarray) -> np.ndarray | None:
+        """The row mask as a boolean array, checked against ``units``."""
+        if self.rows is None:
+            return None
+        rows = np.asarray(self.rows)
+        if (
+            rows.dtype != bool
+            or rows.ndim not in (1, 2)
+            or (rows.ndim == 2 and rows.shape[1] != units.size)
+        ):
+            raise ValueError(
+                f"rows must be a boolean array of shape (n_rows,) or (n_rows, {units.size}), "
+                f"got {rows.dtype} of shape {rows.shape}"
+            )
+        return rows
 
     def _value(self, units: np.ndarray) -> float | np.ndarray:
         """The value as a float, or as a float64 array of one value per unit."""
@@ -153,13 +182,25 @@ class Perturbation:
             )
         return float(arr) if arr.ndim == 0 else arr
 
-    def check(self, size: int) -> None:
-        """Refuse unit indices beyond the site's ``size`` units."""
+    def check(self, size: int, n_rows: int | None = None) -> None:
+        """Refuse unit indices beyond the site's ``size`` units, and a row mask of another
+        number of rows than the batch's ``n_rows`` (None: not known yet)."""
         if self.units.max() >= size:
             raise ValueError(
                 f"unit index {int(self.units.max())} is out of range for {self.site}, "
                 f"which has {size} units (0 .. {size - 1})"
             )
+        if self.rows is not None and n_rows is not None and len(self.rows) != n_rows:
+            raise ValueError(
+                f"the perturbation of {self.site} has a row mask of {len(self.rows)} rows, but "
+                f"the batch has {n_rows}"
+            )
+
+    def mask(self) -> np.ndarray | None:
+        """The row mask broadcastable to ``(n_rows, len(units))``, or None (every row)."""
+        if self.rows is None:
+            return None
+        return self.rows if self.rows.ndim == 2 else self.rows[:, None]
 
     def apply(self, x: np.ndarray) -> np.ndarray:
         """``x`` ``(n, size)`` with the perturbation applied (a new array).
@@ -168,6 +209,12 @@ class Perturbation:
         other mode, the site's output.
         """
         cols = self.units
+        mask = self.mask()
+        if mask is not None:  # the perturbed value where the mask holds, the old one elsewhere
+            out = np.array(x, copy=True)
+            old = out[:, cols]
+            out[:, cols] = np.where(mask, self._acted(old), old)
+            return out
         if self.mode == "silence" and self.site != "SOM.distance":
             # one multiply by a 0/1 mask: a new array without a copy and a scattered write
             keep = np.ones(x.shape[1], dtype=x.dtype)
@@ -184,6 +231,16 @@ class Perturbation:
             out[:, cols] += self.value
         return out
 
+    def _acted(self, x: np.ndarray) -> np.ndarray:
+        """The mode done to ``x``, the perturbed units' output values ``(n, len(units))``."""
+        if self.mode == "clamp":
+            return np.broadcast_to(np.asarray(self.value, dtype=np.float64), x.shape)
+        if self.mode == "silence":
+            return np.full(x.shape, np.inf if self.site == "SOM.distance" else 0.0)
+        if self.mode == "scale":
+            return x * self.value
+        return x + self.value
+
     def __repr__(self) -> str:
         value = (
             f"value={self.value:g}"
@@ -194,9 +251,15 @@ class Perturbation:
 
 
 class PerturbationSet:
-    """Perturbations grouped by site, checked once against the network's sheet sizes."""
+    """Perturbations grouped by site, checked once against the network's sheet sizes (and,
+    given ``n_rows``, their row masks against the batch)."""
 
-    def __init__(self, perturbations: Iterable[Perturbation], sizes: dict[str, int]) -> None:
+    def __init__(
+        self,
+        perturbations: Iterable[Perturbation],
+        sizes: dict[str, int],
+        n_rows: int | None = None,
+    ) -> None:
         if isinstance(perturbations, Perturbation):
             perturbations = [perturbations]
         self.by_site: dict[str, list[Perturbation]] = {}
@@ -204,7 +267,7 @@ class PerturbationSet:
         for p in perturbations:
             if not isinstance(p, Perturbation):
                 raise ValueError(f"perturbations must be Perturbation objects, got {p!r:.80}")
-            p.check(sizes[p.site])
+            p.check(sizes[p.site], n_rows)
             self.by_site.setdefault(p.site, []).append(p)
 
     def __call__(self, site: str, x: np.ndarray) -> np.ndarray:
@@ -214,22 +277,33 @@ class PerturbationSet:
                 x = p.apply(x)
         return x
 
-    def current(self, site: str) -> tuple[np.ndarray, np.ndarray] | None:
-        """The driven units of ``site`` and the total current each receives, or None.
+    def current(self, site: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
+        """The driven units of ``site``, the total current each receives and where, or None.
 
-        Currents add: ``(units, current)``, sorted unique indices and one float64 value each.
-        A unit whose currents add up to 0 is not driven: it keeps its value exactly (at
-        ``HM.r2`` no rounding through ``f^-1`` and ``f``), so a sham stimulation is the
-        unstimulated pass.
+        Currents add: ``(units, current, driven)`` with sorted unique ``units``. Without row
+        masks ``current`` is one float64 value per unit and ``driven`` None; with them both
+        are ``(n_rows, len(units))`` and ``driven`` says which unit is driven in which row. A
+        unit whose currents add up to 0 (in a row) is not driven: it keeps its value exactly
+        (at ``HM.r2`` no rounding through ``f^-1`` and ``f``), so a sham is the unstimulated
+        pass.
         """
-        total = np.zeros(self.sizes[site], dtype=np.float64)
-        for p in self.by_site.get(site, ()):
-            if p.mode == "current":
+        currents = [p for p in self.by_site.get(site, ()) if p.mode == "current"]
+        if all(p.rows is None for p in currents):
+            total = np.zeros(self.sizes[site], dtype=np.float64)
+            for p in currents:
                 np.add.at(total, p.units, p.value)
-        units = np.flatnonzero(total)
+            units = np.flatnonzero(total)
+            return (units, total[units], None) if units.size else None
+        n_rows = next(len(p.rows) for p in currents if p.rows is not None)
+        total = np.zeros((n_rows, self.sizes[site]), dtype=np.float64)
+        for p in currents:
+            mask = np.ones((1, p.units.size), dtype=bool) if p.rows is None else p.mask()
+            total[:, p.units] += np.where(mask, p.value, 0.0)
+        units = np.flatnonzero(total.any(axis=0))
         if not units.size:
             return None
-        return units, total[units]
+        total = total[:, units]
+        return units, total, total != 0.0
 
     def units(self, site: str) -> np.ndarray | None:
         """Every unit a perturbation of ``site`` names (sorted), or None if there is none."""

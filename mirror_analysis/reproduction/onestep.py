@@ -31,6 +31,7 @@ from mirror_analysis._validation import (
 )
 from mirror_analysis._version import __version__
 from mirror_analysis.model.config import NetworkConfig
+from mirror_analysis.model.demonstrations import TrainingCodes
 from mirror_analysis.model.encoding import (
     ACTIONS,
     WORDS,
@@ -47,7 +48,7 @@ from mirror_analysis.model.modelfile import (
     read_model_file,
     write_model_file,
 )
-from mirror_analysis.model.network import MirrorNetwork, TrainingCodes
+from mirror_analysis.model.network import MirrorNetwork
 from mirror_analysis.model.som import SOMArea
 
 
@@ -157,7 +158,7 @@ class _OneStepBase:
         """``steps -> (inputs, lr scales)`` of :meth:`training_inputs`, encoded on demand.
 
         The data is checked whole first; the codes of each chunk of training steps are
-        made when it is trained on (:class:`~mirror_analysis.model.network.CodeStream`).
+        made when it is trained on (:class:`~mirror_analysis.model.demonstrations.CodeStream`).
         """
         stream = _encoder(self.config).code_stream(data)
         return lambda steps: self.training_inputs(stream(steps))

@@ -15,7 +15,8 @@ import pandas as pd
 
 from mirror_analysis._validation import as_float_array, check_table
 from mirror_analysis.model.config import CodeConfig
-from mirror_analysis.model.network import MirrorNetwork, TrainingCodes
+from mirror_analysis.model.demonstrations import TrainingCodes
+from mirror_analysis.model.network import MirrorNetwork
 from mirror_analysis.reproduction.onestep import OneStepSOM
 
 

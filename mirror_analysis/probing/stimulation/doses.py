@@ -27,7 +27,6 @@ from mirror_analysis.probing.stimulation.electrode import (
     HM_STEPS,
     STIM_SITES,
     Context,
-    Stimulated,
     check_doses,
     check_mode,
     site_size,
@@ -234,13 +233,11 @@ def electrode_survey(
         raise ValueError(f"an electrode survey needs a context of one state, got {ctx.n}")
     cols = (net.som if site == "SOM.distance" else net.hm).grid_shape[1]
     base = ctx.unstimulated(net)
+    survey = ctx.repeated(units.size)
+    alone = np.eye(units.size, dtype=bool)  # row i stimulates units[i] alone
     parts = []
     for dose in doses:
-        # one pass per unit: each row is the network's pass over the one state, so a survey
-        # entry is exactly what stimulating that unit alone gives (batching the units would
-        # change the float rounding of the matrix products with the number of rows)
-        each = [stimulated_pass(net, ctx, stimulation(site, [u], float(dose), mode)) for u in units]
-        out = Stimulated(*map(np.concatenate, zip(*each, strict=True)))
+        out = stimulated_pass(net, survey, stimulation(site, units, float(dose), mode, rows=alone))
         parts.append(
             pd.DataFrame(
                 {

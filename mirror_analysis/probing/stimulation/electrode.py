@@ -49,7 +49,7 @@ DataFrames or numbers; the weights are never changed. Tests over seeds live in
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -162,6 +162,16 @@ class Context:
             np.asarray(base.som_winner), np.asarray(base.motor), base.action, np.zeros(self.n)
         )
 
+    def repeated(self, n_rows: int) -> Context:
+        """A one-state context as ``n_rows`` copies of its state (an electrode survey)."""
+        if self.n != 1:
+            raise ValueError(f"only a context of one state repeats, got {self.n} states")
+        rows = np.zeros(n_rows, dtype=np.int64)
+        base = Performance(
+            **{f.name: getattr(self.base, f.name)[rows] for f in fields(Performance)}
+        )
+        return Context(self.name, self.vision[rows], self.language[rows], base, self._terms)
+
     def quantile(self, step: str, q: float) -> np.ndarray:
         """:func:`observed_quantile` of every HM unit (memoised)."""
         key = ("quantile", step, float(q))
@@ -257,6 +267,7 @@ def stimulation(
     dose: float,
     mode: str = "current",
     levels: Mapping[str, np.ndarray] | None = None,
+    rows: np.ndarray | None = None,
 ) -> list[Perturbation]:
     """The :class:`~mirror_analysis.model.perturb.Perturbation` list of one stimulation.
 
@@ -264,17 +275,19 @@ def stimulation(
     perturbation per performance step of the site (:data:`HM_STEPS`), of mode ``'current'``
     (``dose`` injected into the net input) or ``'add'`` (``dose`` added after f), or
     ``'clamp'`` to ``levels[step]``, one value per unit (see :func:`observed_quantile`).
+    ``rows`` (a row mask, :class:`~mirror_analysis.model.perturb.Perturbation`) limits it to
+    some rows of a batch.
     """
     site = check_choice(site, "stimulation site", STIM_SITES)
     mode = check_mode(site, mode, np.zeros(1))
     if site == "SOM.distance":
-        return [Perturbation(site, units, "add", _som_dose(dose))]
+        return [Perturbation(site, units, "add", _som_dose(dose), rows)]
     if mode == "clamp":
         missing = [s for s in HM_STEPS[site] if levels is None or s not in levels]
         if missing:
             raise ValueError(f"a clamp at {site} needs levels for {missing}")
-        return [Perturbation(s, units, "clamp", levels[s]) for s in HM_STEPS[site]]
-    return [Perturbation(s, units, mode, float(dose)) for s in HM_STEPS[site]]
+        return [Perturbation(s, units, "clamp", levels[s], rows) for s in HM_STEPS[site]]
+    return [Perturbation(s, units, mode, float(dose), rows) for s in HM_STEPS[site]]
 
 
 def clamp_levels(
