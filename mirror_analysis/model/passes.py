@@ -202,7 +202,6 @@ def _distances_from(
         return start_d
     rows, cols = change
     som, hidden = net.som, net.layout.hidden
-    d = np.array(start_d, copy=True)
     every = bool(rows.all())
     take = (slice(None), cols) if every else np.ix_(rows, cols)
     new = np.asarray(r[take], dtype=np.float64)
@@ -216,7 +215,8 @@ def _distances_from(
     np.maximum(sq, 0.0, out=sq)
     np.sqrt(sq, out=sq)
     if every:
-        return sq.astype(d.dtype)
+        return sq.astype(start_d.dtype)
+    d = np.array(start_d, copy=True)
     d[rows] = sq
     return d
 
