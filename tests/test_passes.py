@@ -168,3 +168,14 @@ def test_bad_row_masks_are_refused(trained):
         net.perform(
             vision, words, perturbations=[Perturbation("HM.r1", [1], rows=np.ones(4, bool))]
         )
+
+
+def test_a_row_mask_travels_with_a_recording_file():
+    from mirror_analysis.probing.formats.export import perturbation_from_json, perturbation_to_json
+
+    rows = np.array([[True, False], [False, True], [True, True]])
+    p = Perturbation("HM.r1", [5, 2], "clamp", np.array([0.1, 0.2]), rows=rows)
+    q = perturbation_from_json(perturbation_to_json(p))
+    for name in ("units", "value", "rows"):
+        np.testing.assert_array_equal(getattr(q, name), getattr(p, name))
+    assert "rows" not in perturbation_to_json(Perturbation("HM.r1", [5], "clamp", 0.1))

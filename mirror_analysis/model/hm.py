@@ -212,17 +212,15 @@ class HMArea:
         r = np.clip(np.asarray(r, dtype=np.float64), 1e-6, 1.0 - 1e-6)
         return (np.log(c.n_sparse * r / (1.0 - r)) / c.beta).astype(self.dtype)
 
-    def net_input(self, z: np.ndarray, units: np.ndarray | None = None) -> np.ndarray:
-        """The bottom-up net input ``W_bu z`` for ``(n_inputs,)`` or ``(n, n_inputs)``; of the
-        hidden ``units`` alone (in their order) if given."""
+    def net_input(self, z: np.ndarray) -> np.ndarray:
+        """The bottom-up net input ``W_bu z`` for ``(n_inputs,)`` or ``(n, n_inputs)``."""
         self.check_weights()
         z = as_float_array(z, "z")
         if z.shape[-1] != self.n_inputs or z.ndim > 2:
             raise ValueError(
                 f"z must have shape ({self.n_inputs},) or (n, {self.n_inputs}), got {z.shape}"
             )
-        W = self.W_bu if units is None else self.W_bu[units]
-        return z.astype(self.dtype) @ W.T
+        return z.astype(self.dtype) @ self.W_bu.T
 
     def infer(self, z: np.ndarray) -> np.ndarray:
         """Recognition: r = f(W_bu z) for one input ``(n_inputs,)`` or a batch ``(n, n_inputs)``."""

@@ -20,13 +20,15 @@ winner. At each stage, in this order:
 stimulation's step-1 pass before its step-2 drive), which holds none of this pass's
 perturbations. The pass then computes only what this pass changes: a stage whose inputs equal
 ``start``'s takes ``start``'s value as it is; where they differ in a few rows and columns
-(the driven units), its linear part is updated from ``start``'s value rather than computed
-again (the squared SOM distances by the changed terms of the driven HM units, the
-reconstruction by the driven units' columns of ``W_td``), in float64. So a stimulation costs
-no search of the SOM and no product with the whole of ``W_td``; what it leaves unchanged
-keeps ``start``'s value bit for bit, and what it changes equals a full pass's value within
-float rounding (a SOM winner can differ from a full pass's only between units that tie
-within rounding).
+(the driven units), it is updated from ``start``'s value rather than computed again: a
+current at an HM site acts on the net input read back from ``start``'s activation
+(``f^-1``), the squared SOM distances change by the terms of the changed HM units, the
+reconstruction by the changed units' columns of ``W_td`` (float64), and a new winner's
+reconstruction is read from every SOM unit's. Each row is then computed alone, whatever the
+batch, and a stimulation costs no search of the SOM and no product with the whole of
+``W_td``; what it leaves unchanged keeps ``start``'s value bit for bit, and what it changes
+equals a full pass's value within float rounding (a SOM winner can differ from a full pass's
+only between units that tie within rounding).
 """
 
 from __future__ import annotations

@@ -132,14 +132,22 @@ def trials_from_json(blob: dict[str, Any]) -> pd.DataFrame:
 
 def perturbation_to_json(p: Perturbation) -> dict[str, Any]:
     value = p.value.tolist() if isinstance(p.value, np.ndarray) else float(p.value)
-    return {"site": p.site, "mode": p.mode, "units": p.units.tolist(), "value": value}
+    blob = {"site": p.site, "mode": p.mode, "units": p.units.tolist(), "value": value}
+    if p.rows is not None:  # a perturbation of some rows only
+        blob["rows"] = p.rows.tolist()
+    return blob
 
 
 def perturbation_from_json(blob: dict[str, Any]) -> Perturbation:
     value = blob["value"]
     value = np.asarray(value, dtype=np.float64) if isinstance(value, list) else float(value)
+    rows = blob.get("rows")
     return Perturbation(
-        blob["site"], np.asarray(blob["units"], dtype=np.int64), blob["mode"], value
+        blob["site"],
+        np.asarray(blob["units"], dtype=np.int64),
+        blob["mode"],
+        value,
+        None if rows is None else np.asarray(rows, dtype=bool),
     )
 
 
