@@ -26,7 +26,7 @@ from .report import Report
 from .subjects import RESULT_INPUTS, Subject
 from .table1 import summarise_over_seeds
 
-#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+#: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("reproduction", 60)
 
 NAME = "architectures"

@@ -6,13 +6,13 @@ in ``analyses/`` (which passes ``only=[its name]``, through :mod:`analyses.entry
 
 The pipeline knows the experiments by name (:data:`REPRODUCTION`, ``figures``,
 :data:`PROBING`) and imports the script ``analyses/<name>.py`` of each one when it runs
-(:func:`script`): the scripts are above the pipeline, which never imports them by module.
+(:func:`script`): the scripts are above the pipeline, which never imports them by module;
+the names come from the scripts' declarations (:mod:`analyses.sections`).
 """
 
 from __future__ import annotations
 
 import argparse
-import ast
 import functools
 import importlib
 import importlib.metadata
@@ -48,41 +48,8 @@ from .report import (
     read_report_summary,
     report_files,
 )
+from .sections import declared_sections
 from .subjects import TRAINING_STAGES, Subject
-
-#: The groups of per-seed experiments, in report order.
-GROUPS = ("reproduction", "probing")
-
-
-def declared_sections(folder: Path = Path(__file__).parent) -> dict[str, tuple[str, ...]]:
-    """The experiment scripts of each group, in report order, as they declare themselves.
-
-    An experiment is one file, ``analyses/<name>.py``, whose top level states
-    ``SECTION = (group, rank)`` (a group of :data:`GROUPS`, an integer rank giving its place
-    in the report). The declarations are read from the source, without importing the
-    scripts (which sit above the pipeline).
-    """
-    found: dict[str, list[tuple[int, str]]] = {g: [] for g in GROUPS}
-    for path in sorted(folder.glob("*.py")):
-        for node in ast.parse(path.read_text(), str(path)).body:
-            if isinstance(node, ast.Assign) and any(
-                isinstance(t, ast.Name) and t.id == "SECTION" for t in node.targets
-            ):
-                group, rank = ast.literal_eval(node.value)
-                if group not in GROUPS or not isinstance(rank, int):
-                    raise ValueError(
-                        f"{path.name} declares SECTION = {(group, rank)!r}; expected (group, "
-                        f"integer rank) with a group of {GROUPS}"
-                    )
-                found[group].append((rank, path.stem))
-    for group, entries in found.items():
-        ranks = [rank for rank, _ in entries]
-        if len(set(ranks)) != len(ranks):
-            raise ValueError(
-                f"two experiments of {group!r} declare the same rank: {sorted(entries)}"
-            )
-    return {group: tuple(name for _, name in sorted(entries)) for group, entries in found.items()}
-
 
 _DECLARED = declared_sections()
 #: The experiments of the reproduction (``analyses/<name>.py``), imported when they run.

@@ -43,7 +43,7 @@ from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
-#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+#: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 70)
 
 NAME = "probe_errors"

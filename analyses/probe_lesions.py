@@ -60,7 +60,7 @@ from .report import Report
 from .subjects import Subject
 from .table1 import states
 
-#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+#: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 60)
 
 NAME = "probe_lesions"

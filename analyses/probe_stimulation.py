@@ -51,7 +51,7 @@ from .stimulation_tables import (
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
-#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+#: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 40)
 
 NAME = "probe_stimulation"

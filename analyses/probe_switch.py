@@ -52,7 +52,7 @@ from .stimulation_tables import RATE, effect
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
-#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+#: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 50)
 
 NAME = "probe_switch"

@@ -37,7 +37,7 @@ from .registry import section_values
 from .report import Report
 from .subjects import Subject
 
-#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+#: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 10)
 
 NAME = "probe_units"

@@ -36,7 +36,7 @@ from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
 
-#: This experiment's place in the report (:func:`analyses.pipeline.declared_sections`).
+#: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("reproduction", 40)
 
 NAME = "table1_readings"

@@ -124,7 +124,8 @@ def test_long_modules_say_why(graph):
 
 def test_an_experiment_is_one_file_that_declares_its_section(tmp_path):
     """A new ``analyses/<name>.py`` with ``SECTION = (group, rank)`` joins the report."""
-    from analyses.pipeline import PROBING, REPRODUCTION, declared_sections
+    from analyses.pipeline import PROBING, REPRODUCTION
+    from analyses.sections import declared_sections
 
     assert declared_sections() == {"reproduction": REPRODUCTION, "probing": PROBING}
     (tmp_path / "second.py").write_text('SECTION = ("probing", 20)\n')

@@ -205,30 +205,20 @@ class Perturbation:
     def apply(self, x: np.ndarray) -> np.ndarray:
         """``x`` ``(n, size)`` with the perturbation applied (a new array).
 
-        For a ``current`` ``x`` is the net input (the current is added to it); for every
-        other mode, the site's output.
+        ``x`` is the site's output (a current acts on the net input instead:
+        :meth:`PerturbationSet.current`). With a row mask, the rows it leaves out keep ``x``.
         """
         cols = self.units
         mask = self.mask()
-        if mask is not None:  # the perturbed value where the mask holds, the old one elsewhere
-            out = np.array(x, copy=True)
-            old = out[:, cols]
-            out[:, cols] = np.where(mask, self._acted(old), old)
-            return out
-        if self.mode == "silence" and self.site != "SOM.distance":
+        if mask is None and self.mode == "silence" and self.site != "SOM.distance":
             # one multiply by a 0/1 mask: a new array without a copy and a scattered write
             keep = np.ones(x.shape[1], dtype=x.dtype)
             keep[cols] = 0
             return np.asarray(x) * keep
         out = np.array(x, copy=True)
-        if self.mode == "clamp":
-            out[:, cols] = self.value
-        elif self.mode == "silence":
-            out[:, cols] = np.inf
-        elif self.mode == "scale":
-            out[:, cols] *= self.value
-        else:  # 'add' to the output, 'current' to the net input
-            out[:, cols] += self.value
+        old = out[:, cols]
+        new = self._acted(old)
+        out[:, cols] = new if mask is None else np.where(mask, new, old)
         return out
 
     def _acted(self, x: np.ndarray) -> np.ndarray:
