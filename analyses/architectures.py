@@ -18,6 +18,7 @@ from mirror_analysis.reproduction.recognition import recognition_accuracy, recog
 from mirror_analysis.reproduction.separate_units import units_per_word_situation
 from mirror_analysis.reproduction.table1 import table1_counts, table1_protocol
 from mirror_analysis.reproduction.word_sensitivity import word_sensitivity
+from mirror_analysis.stats.claims import format_estimate
 
 from . import table1
 from .entries import cached_frames
@@ -25,9 +26,12 @@ from .entry import entry_points
 from .report import Report
 from .subjects import RESULT_INPUTS, Subject
 from .table1 import summarise_over_seeds
+from .wording import means
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("reproduction", 60)
+#: Where this experiment's headline stands in "What this run found".
+HEADLINE_RANK = 4
 
 NAME = "architectures"
 TITLE = "Architecture comparison (section 2.1, Fig. 2a)"
@@ -103,11 +107,12 @@ RATE = (0.0, 1.0)
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
     rec = frames["arch_recognition"]
     rec_all = summarise_over_seeds(rec[rec["behaviour"] == "all"], "accuracy", ["model"], RATE)
+    t1_steps = frames["arch_table1"]
     t1 = summarise_over_seeds(
-        frames["arch_table1"],
-        "errors",
+        t1_steps.assign(errors_per_1000=1000.0 * t1_steps["errors"] / t1_steps["steps"]),
+        "errors_per_1000",
         ["model", "behaviour"],
-        (0, int(frames["arch_table1"]["steps"].max())),
+        (0, 1000),
     )
     t1_wide = t1.pivot(index="model", columns="behaviour", values="mean").reindex(MODELS)
     t1_wide = t1_wide[[c for c in ("go", "pick", "lift") if c in t1_wide.columns]].reset_index()
@@ -129,21 +134,32 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     def pct(model: str) -> str:
         return f"{d.get(model, np.nan):.0%}"
 
+    seeds = int(rec["seed"].nunique())
+    one_step, hierarchy = (
+        consistency.get("one-step HM", np.nan),
+        consistency.get("hierarchy", np.nan),
+    )
+    larger = "one-step HM" if one_step > hierarchy else "hierarchy"
     interpretation = (
         f"In a fixed visual state the word changes the chosen action in {pct('hierarchy')} of "
         f"states for the hierarchy, {pct('one-step HM')} for the one-step HM and "
-        f"{pct('one-step SOM')} for the one-step SOM. The one-step HM's word effect on the motor "
-        "units points the same way across situations (direction consistency "
-        f"{consistency.get('one-step HM', np.nan):.2f}, 1 = identical in every state) against "
-        f"{consistency.get('hierarchy', np.nan):.2f} for the hierarchy: the paper's "
-        "situation-independent language bias, measured."
+        f"{pct('one-step SOM')} for the one-step SOM ({means(seeds, 'means over seeds')}). The "
+        f"direction consistency of a word's effect on the motor units is {one_step:.2f} for "
+        f"the one-step HM against {hierarchy:.2f} for the hierarchy (1 = the same direction "
+        f"in every state; the paper expects the one-step HM's language bias not to depend on "
+        f"the situation): the {larger}'s is the more consistent"
+        + (
+            " in this seed; one seed cannot tell whether that holds over seeds."
+            if seeds == 1
+            else f" in the mean over {seeds} seeds (intervals in the table above)."
+        )
     )
     body = "\n\n".join(
         [
             __doc__.split("\n\n", 1)[1].strip(),
             "Recognition accuracy over all held-out steps:",
             report.table("arch_recognition", rec_all),
-            "Table 1 errors (mean over seeds, per behaviour):",
+            "Table 1 errors per 1000 steps (mean over seeds, per behaviour):",
             report.table("arch_table1", t1_wide, digits=1),
             "Word sensitivity in fixed visual states (`differs`: share of states whose action "
             "depends on the word; `motor_distance`: mean L2 distance between the motor outputs "
@@ -158,7 +174,32 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         ]
     )
     report.section(NAME, TITLE, body)
-    return {"architectures_recognition": rec_all.to_dict(orient="records")}
+    return {
+        "architectures_recognition": rec_all.to_dict(orient="records"),
+        "architectures_words": words.to_dict(orient="records"),
+        "architectures_bias": bias.to_dict(orient="records"),
+    }
+
+
+def headline(results: dict[str, object], seeds: int) -> list[str]:
+    """The report's opening sentence on the architecture comparison (paper, sec. 2.1)."""
+    differs = {r["model"]: r for r in results["architectures_words"] if r["measure"] == "differs"}
+    bias = pd.DataFrame(results["architectures_bias"]).groupby("model")["mean"].mean()
+
+    def pct(model: str) -> str:
+        r = differs[model]
+        return format_estimate(100 * r["mean"], 100 * r["ci_low"], 100 * r["ci_high"], ".0f")
+
+    return [
+        f"Against the one-step networks of the paper's section 2.1, the word changes the "
+        f"action in a fixed visual state in {pct('hierarchy')} % of states for the "
+        f"hierarchy and {pct('one-step HM')} % for the one-step Helmholtz machine; the "
+        "direction of a word's effect on the motor units is consistent across states at "
+        f"{bias.get('one-step HM', np.nan):.2f} for the one-step network against "
+        f"{bias.get('hierarchy', np.nan):.2f} for the hierarchy (1 = the same direction in "
+        "every state; the paper's reason for the hierarchy is a one-step language bias that "
+        "does not depend on the situation)."
+    ]
 
 
 run, main = entry_points(NAME)

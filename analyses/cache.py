@@ -30,14 +30,17 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
+from analyses.cli_checks import CACHE_DEFAULT, CommandParser, folder_argument, usage_error
+from mirror_analysis._cache_home import COMPILED_FOLDER
 
-from analyses.cache_scan import FOLDERS, MANIFEST, scan
-from analyses.cli_checks import usage_error
-from analyses.common import CACHE_FORMAT, CACHE_SCHEMA
-from sim_bullet._cache import resolve_cache_dir
+if TYPE_CHECKING:
+    import pandas as pd
+
+# The cache's layout (analyses.cache_scan, analyses.common, which import pandas and the
+# model) and sim_bullet (the physics engine) are imported when an action runs, not for the
+# parser: ``--help`` answers at once.
 
 PROG = "mirror-analysis cache"
 
@@ -50,6 +53,10 @@ class NotACacheError(ValueError):
 def manifest_status(cache_dir: str | os.PathLike[str] | None = None) -> str:
     """``current`` (our manifest, this layout), ``other-layout`` (ours, another layout
     schema), ``foreign`` (a manifest.json that is not ours) or ``missing``."""
+    from analyses.cache_scan import MANIFEST
+    from analyses.common import CACHE_FORMAT, CACHE_SCHEMA
+    from sim_bullet._cache import resolve_cache_dir
+
     manifest = resolve_cache_dir(cache_dir) / MANIFEST
     if not manifest.exists():
         return "missing"
@@ -73,6 +80,10 @@ def check_cache_folder(
         A file, a folder with a foreign manifest, or a folder holding other files and no
         manifest (e.g. the home folder).
     """
+    from analyses.cache_scan import MANIFEST, scan
+    from analyses.common import CACHE_FORMAT
+    from sim_bullet._cache import resolve_cache_dir
+
     root = resolve_cache_dir(cache_dir)
     if root.exists() and not root.is_dir():
         raise NotACacheError(f"--cache-dir {root} is a file, not a mirror-analysis cache folder")
@@ -129,6 +140,8 @@ def prune(
     NotACacheError
         ``cache_dir`` is not a mirror-analysis cache (see :func:`check_cache_folder`).
     """
+    from analyses.cache_scan import scan
+
     frame = scan(cache_dir, now=now)
     root = check_cache_folder(cache_dir, frame)
     chosen = frame[frame["prune"]].reset_index(drop=True)
@@ -147,15 +160,19 @@ def clear(
     NotACacheError
         ``cache_dir`` is not a mirror-analysis cache (see :func:`check_cache_folder`).
     """
+    from analyses.cache_scan import FOLDERS, scan
+
     frame = scan(cache_dir, now=now)
     root = check_cache_folder(cache_dir, frame)
     # the manifest last: an interrupted clear leaves a folder still known as a cache
     chosen = frame[~frame["status"].isin(("other", "in-progress"))]
     chosen = chosen.sort_values("kind", key=lambda k: k == "manifest", kind="stable")
     out = _remove(root, chosen.reset_index(drop=True), dry_run=False)
-    for folder in FOLDERS:
+    compiled = root / COMPILED_FOLDER
+    inner = [p for p in sorted(compiled.rglob("*"), reverse=True) if p.is_dir()]  # deepest first
+    for folder in [*inner, compiled, *(root / f for f in FOLDERS)]:
         try:
-            (root / folder).rmdir()  # only if empty
+            folder.rmdir()  # only if empty
         except OSError:
             pass
     return out
@@ -175,6 +192,11 @@ def info(
         entries: stale, without a valid sidecar, temporary, other) and ``items`` (every row
         of :func:`scan`).
     """
+    import pandas as pd
+
+    from analyses.cache_scan import FOLDERS, scan
+    from sim_bullet._cache import resolve_cache_dir
+
     root = resolve_cache_dir(cache_dir)
     frame = scan(root, now=now)
     entries = frame[
@@ -228,6 +250,8 @@ def _table(frame: pd.DataFrame, columns: list[str]) -> str:
 
 
 def _jsonable(value: Any) -> Any:
+    import pandas as pd
+
     if isinstance(value, pd.DataFrame):
         return json.loads(value.to_json(orient="records"))
     return value
@@ -268,21 +292,37 @@ def _print_removed(out: pd.DataFrame, *, dry_run: bool = False) -> None:
 
 # ------------------------------------------------------------------------------ command
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog=PROG, description="Inspect, prune or clear the cache.")
+    ap = CommandParser(
+        prog=PROG,
+        description="Inspect, prune or clear the cache folder of demonstrations, trained "
+        "models and results ('mirror-analysis cache <action> --help' for each action).",
+    )
     sub = ap.add_subparsers(dest="action", required=True, metavar="{info,prune,clear}")
-    common = argparse.ArgumentParser(add_help=False)
+    common = CommandParser(add_help=False)
     common.add_argument(
         "--cache-dir",
-        type=Path,
-        default=None,
-        help="cache root (default: $MIRROR_ANALYSIS_CACHE or ~/.cache/mirror-analysis)",
+        type=folder_argument("--cache-dir"),
+        metavar="DIR",
+        help=f"cache folder (default: {CACHE_DEFAULT})",
     )
-    p = sub.add_parser("info", parents=[common], help="size and entries by kind and schema")
-    p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p = sub.add_parser("prune", parents=[common], help="remove stale entries and orphans")
-    p.add_argument("--dry-run", action="store_true", help="list what would be removed")
-    p = sub.add_parser("clear", parents=[common], help="remove the whole cache content")
-    p.add_argument("--yes", action="store_true", help="do not ask for confirmation")
+    actions = {
+        "info": "size and entries by kind and schema, stale entries and orphaned files",
+        "prune": "remove stale entries and orphaned files; keep the current entries",
+        "clear": "remove every file of the cache (asks first); other files are kept",
+    }
+    parsers = {
+        name: sub.add_parser(
+            name, parents=[common], help=text, description=text[0].upper() + text[1:] + "."
+        )
+        for name, text in actions.items()
+    }
+    parsers["info"].add_argument("--json", action="store_true", help="print the report as JSON")
+    parsers["prune"].add_argument(
+        "--dry-run", action="store_true", help="list what would be removed, remove nothing"
+    )
+    parsers["clear"].add_argument(
+        "--yes", action="store_true", help="do not ask for confirmation (needed without a terminal)"
+    )
     return ap
 
 
@@ -296,6 +336,9 @@ def main(argv: list[str] | None = None) -> int:
     """Run ``info``, ``prune`` or ``clear``; exit status 2 (one line) for a refused folder,
     1 if a file could not be removed."""
     args = build_parser().parse_args(argv)
+    from analyses.cache_scan import scan
+    from sim_bullet._cache import resolve_cache_dir
+
     root = resolve_cache_dir(args.cache_dir)
     try:
         if args.action == "info":

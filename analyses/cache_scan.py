@@ -23,6 +23,7 @@ import pandas as pd
 
 import mirror_analysis
 from analyses.common import code_schemas
+from mirror_analysis._cache_home import COMPILED_FOLDER
 from sim_bullet._cache import package_version, resolve_cache_dir
 
 #: The entry folders and the kind of entry each holds.
@@ -186,10 +187,11 @@ def scan(
     """Every item of the cache folder, one row each (an entry is its data file and sidecar).
 
     Columns: ``path`` (relative to the cache), ``kind`` (demonstrations, docking, model,
-    result, temporary, manifest or other), ``status`` (current, stale, no-sidecar, no-data,
-    invalid-sidecar, orphan, in-progress, manifest or other), ``reason``, ``schemas`` and
-    ``version`` (as recorded), ``files`` (relative paths), ``bytes`` and ``prune`` (whether
-    :func:`prune` removes it). Nothing is read beyond the sidecars; nothing is changed.
+    result, compiled, temporary, manifest or other), ``status`` (current, stale,
+    no-sidecar, no-data, invalid-sidecar, orphan, in-progress, manifest or other),
+    ``reason``, ``schemas`` and ``version`` (as recorded), ``files`` (relative paths),
+    ``bytes`` and ``prune`` (whether :func:`prune` removes it). Nothing is read beyond
+    the sidecars; nothing is changed.
     """
     root = resolve_cache_dir(cache_dir)
     now = time.time() if now is None else now
@@ -201,6 +203,8 @@ def scan(
         if item.is_dir():
             if name in FOLDERS:
                 rows.extend(_scan_folder(item, FOLDERS[name], now))
+            elif name == COMPILED_FOLDER:
+                rows.append(_compiled_row(item))
             else:
                 rows.append(_Row(name, "other", "other", _NOT_OURS))
             continue
@@ -214,6 +218,16 @@ def scan(
             continue
         rows.append(_Row(name, "other", "other", _NOT_OURS, bytes=_size(item)))
     return _frame(rows)
+
+
+def _compiled_row(folder: Path) -> _Row:
+    """The compiled training loops (numba's cache, :mod:`mirror_analysis._cache_home`): one
+    row for the folder, kept by ``prune`` (numba replaces what its source outdates) and
+    removed by ``clear`` (the loops are compiled again when next needed)."""
+    files = sorted(p for p in folder.rglob("*") if p.is_file() and not p.is_symlink())
+    rel = tuple(str(p.relative_to(folder.parent)) for p in files)
+    why = "compiled training loops (numba); compiled again when missing"
+    return _Row(folder.name, "compiled", "current", why, files=rel, bytes=sum(map(_size, files)))
 
 
 def _frame(rows: list[_Row]) -> pd.DataFrame:

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.stats.claims import format_estimate
 
 from .entries import cached_frame, cached_frames
 from .entry import entry_points
@@ -24,6 +25,8 @@ from .table1 import summarise_over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("reproduction", 50)
+#: Where this experiment's headline stands in "What this run found".
+HEADLINE_RANK = 3
 
 NAME = "closed_loop"
 TITLE = "Performance in closed loop"
@@ -122,7 +125,7 @@ FIG1_STEPS = 10
 #: Fig. 1's start: |y| and |phi| (phi = 0 faces the front wall) are drawn up to these.
 FIG1_MAX_Y = 14.0
 FIG1_MAX_PHI = math.pi / 6
-#: Length of one forward step (units; DESIGN.md, the arena's calibrated step).
+#: Length of one forward step (units; the arena's calibrated step, docs/arena.md section 4).
 STEP_UNITS = 0.9
 #: A student's turn counts as turning away from a wall if it is closer than the wall margin
 #: plus this (units) before the turn.
@@ -148,7 +151,7 @@ def fig1_start(teacher, rng: np.random.Generator, *, steps: int = FIG1_STEPS, ma
     is half a step inside the margin, its ``steps``-th step is the first turn away from the
     wall, and ``steps`` forward steps reach the margin. A draw is kept if it is a valid 'go'
     start (the footprint free, not in the pick zone, and in the front wall's region when 'go'
-    ends on leaving it) and the teacher, moved by the DESIGN kinematics (no physics), goes
+    ends on leaving it) and the teacher, moved by the authors' kinematics (no physics), goes
     forward ``steps - 1`` times and then turns, without its episode ending; else it is drawn
     again.
 
@@ -304,6 +307,26 @@ def plot_closed_loop_trajectories(
     return plot_behaviour_trajectories(rows, episodes=n_episodes, outcomes=outcomes)
 
 
+def trajectories_caption(seed: int, n_shown: int) -> str:
+    """What the closed-loop trajectories figure shows, with the outcomes its legends name."""
+    from sim_bullet.teacher import TeacherConfig
+
+    cfg = TeacherConfig()
+    return (
+        f"Closed loop, seed {seed}: the teacher's (dashed, wide, pale) and the student's "
+        f"(solid) paths of the first {n_shown} episodes of each behaviour, each start in its "
+        "own colour (circle: start; squares: ends, the teacher's open). 'go' in the whole "
+        "arena; 'pick' and 'lift' in the front part of it, with the table and target; the "
+        "hatched region is where 'pick' counts as docked (x < 3 and |y| < 4, or x < 1). The "
+        "legends give the student's outcome: 'succeeded' ('go' reaches its end condition, "
+        f"'pick' docks, 'lift' has backed off to x >= {cfg.lift_back_x:g} when its "
+        f"{cfg.lift_steps} steps end); 'failed (timeout)': 'go''s {cfg.go_timeout}-step limit "
+        "passed before its end condition; 'failed (abandoned)': 'pick' ended undocked because "
+        f"the target left the robot's field of view or its {cfg.docking.timeout}-step limit "
+        "passed; 'failed' ('lift'): not backed off when its steps end. Units: 1 unit = 3 cm."
+    )
+
+
 def _one_seed(frame: pd.DataFrame, seed: int | None) -> pd.DataFrame:
     if frame.empty:
         raise ValueError("no closed-loop trajectories to plot")
@@ -312,6 +335,32 @@ def _one_seed(frame: pd.DataFrame, seed: int | None) -> pd.DataFrame:
     if rows.empty:
         raise ValueError(f"no trajectories of seed {seed}; the frame has {sorted(set(frame.seed))}")
     return rows
+
+
+#: What success is in each behaviour's episodes, in words.
+SUCCESS = {
+    "go": "reaches 'go''s end condition",
+    "pick": "docks",
+    "lift": "backs off the table",
+}
+
+
+def headline(results: dict[str, object], seeds: int) -> list[str]:
+    """The report's opening sentence on the closed loop."""
+    rows = {(r["behaviour"], r["agent"]): r for r in results["closed_loop"]}
+
+    def rate(behaviour: str, agent: str) -> str:
+        r = rows[(behaviour, agent)]
+        low, high = r["ci_low_success"], r["ci_high_success"]
+        return format_estimate(100 * r["mean_success"], 100 * low, 100 * high, ".0f") + " %"
+
+    student = ", ".join(f"{SUCCESS[b]} in {rate(b, 'student')}" for b in WORDS)
+    teacher = ", ".join(rate(b, "teacher") for b in WORDS)
+    return [
+        f"Acting in the arena from the instruction alone (closed loop, no figure in the "
+        f"paper), the student {student} of its episodes (the teacher from the same starts: "
+        f"{teacher})."
+    ]
 
 
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
@@ -340,12 +389,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "closed_loop_trajectories",
                 plot_closed_loop_trajectories(tr, ep, seed, n_episodes=n_shown),
-                f"Closed loop, seed {seed}: the teacher's (dashed, wide, pale) and the "
-                f"student's (solid) paths of the first {n_shown} episodes of each behaviour, "
-                "each start in its own colour (circle: start; squares: ends, the teacher's "
-                "open). 'go' in the whole arena; 'pick' and 'lift' in the front part of it, "
-                "with the table and target; the hatched region is where 'pick' counts as "
-                "docked (x < 3 and |y| < 4, or x < 1). Units: 1 unit = 3 cm.",
+                trajectories_caption(seed, n_shown),
             ),
             "Success rates (mean over seeds): " + "; ".join(lines) + ".",
         ]

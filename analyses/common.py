@@ -29,6 +29,7 @@ import mirror_analysis
 from mirror_analysis import NetworkConfig, preset
 from mirror_analysis.model.modelfile import atomic_write_bytes
 
+from .cli_checks import MAX_SEEDS
 from .report import check_writable
 
 CACHE_FORMAT = "mirror-analysis-cache"
@@ -42,9 +43,6 @@ RESULTS_SCHEMA = 5
 PROBING_SCHEMA = 6
 #: Bumped whenever a training algorithm's arithmetic changes, so cached models are retrained.
 MODELS_SCHEMA = 3
-#: The largest number of subjects of one run (each seed is minutes of training).
-MAX_SEEDS = 1000
-DEFAULT_OUT = Path("mirror-analysis-report")
 
 
 class CacheVersionError(RuntimeError):

@@ -12,33 +12,72 @@ import argparse
 import json
 import logging
 import time
-from pathlib import Path
 
 from sim_bullet.workers import usable_cpus
 
-from .cli_checks import check_output_file, run_interruptible, usage_error
+from .cli_checks import (
+    CACHE_DEFAULT,
+    CommandParser,
+    check_output_file,
+    folder_argument,
+    int_argument,
+    run_interruptible,
+    usage_error,
+)
 
 PROG = "mirror-analysis demonstrate"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """Argument parser of the subcommand."""
-    ap = argparse.ArgumentParser(
+    """Argument parser of the subcommand (built without importing the arena)."""
+    ap = CommandParser(
         prog=PROG,
-        description="Record the teacher robot looping go -> pick -> lift in the PyBullet arena.",
+        description="Record the teacher robot looping go -> pick -> lift in the PyBullet arena "
+        "and write the demonstrations (one row per control step) to a Parquet file.",
     )
-    ap.add_argument("--steps", type=int, default=500_000, help="control steps (rows)")
-    ap.add_argument("--seed", type=int, default=0, help="root seed")
+    ap.add_argument(
+        "--steps", type=int_argument(1), default=500_000, metavar="N", help="control steps (rows)"
+    )
+    ap.add_argument(
+        "--seed",
+        type=int_argument(0),
+        default=0,
+        metavar="S",
+        help="the one seed of the recording (its root seed: the same seed gives the same "
+        "table, whatever --workers)",
+    )
+    cpus = usable_cpus()
     ap.add_argument(
         "--workers",
-        type=int,
-        default=usable_cpus(),
-        help=f"worker processes (default: every usable CPU, {usable_cpus()} here)",
+        type=int_argument(1),
+        default=cpus,
+        metavar="N",
+        help=f"worker processes recording segments side by side; the table is the same for "
+        f"any number (default: every usable CPU, {cpus} here)",
     )
-    ap.add_argument("--mode", choices=("jump", "continue"), default="jump", help="continuity mode")
-    ap.add_argument("--backend", choices=("bullet", "twin"), default="bullet")
-    ap.add_argument("--out", default="demonstrations.parquet", help="output file")
-    ap.add_argument("--cache-dir", type=Path, default=None, help="cache root (default: env/home)")
+    ap.add_argument(
+        "--mode",
+        choices=("jump", "continue"),
+        default="jump",
+        help="at a change of behaviour: 'jump' re-places the robot at a random start state of "
+        "the next behaviour (as the authors did), 'continue' goes on from where it is",
+    )
+    ap.add_argument(
+        "--backend",
+        choices=("bullet", "twin"),
+        default="bullet",
+        help="the body: 'bullet' is the PyBullet arena (physics), 'twin' its kinematic twin "
+        "(same geometry, step sizes and collisions, exact kinematics, no physics engine)",
+    )
+    ap.add_argument(
+        "--out", default="demonstrations.parquet", metavar="FILE", help="output Parquet file"
+    )
+    ap.add_argument(
+        "--cache-dir",
+        type=folder_argument("--cache-dir"),
+        metavar="DIR",
+        help=f"cache folder (default: {CACHE_DEFAULT})",
+    )
     ap.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     ap.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     return ap

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
 from mirror_analysis._signals import sigterm_as_interrupt
-from mirror_analysis.progress import stop_on
+from mirror_analysis.progress import progress_bar, stop_on
 from sim_bullet.workers import cap_workers, watch_parent
 
 __all__ = ["Concurrent", "WatchedJob", "connect_scheduler", "run_seeds", "sigterm_as_interrupt"]
@@ -107,6 +107,7 @@ def run_seeds(
     *,
     workers: int = 1,
     scheduler: str | Any | None = None,
+    progress: bool = False,
 ) -> list[T]:
     """Run ``job(seed)`` for every seed: in process, through joblib, or on a Dask cluster.
 
@@ -123,6 +124,9 @@ def run_seeds(
     scheduler : str or distributed.Client, optional
         Run the seeds on this Dask cluster (see :func:`connect_scheduler`); a client passed
         in stays open, one made here is closed.
+    progress : bool
+        With joblib or Dask, a bar counting the seeds done (the seeds' own bars are not
+        shown from other processes).
 
     Returns
     -------
@@ -131,9 +135,15 @@ def run_seeds(
     """
     seeds = list(seeds)
     if scheduler is not None:
+        from distributed import as_completed
+
         client = connect_scheduler(scheduler)
         try:
-            return client.gather(client.map(job, seeds, pure=False))
+            futures = client.map(job, seeds, pure=False)
+            with progress_bar(len(seeds), "seeds done (Dask)", progress, unit="seed") as bar:
+                for _ in as_completed(futures):
+                    bar.update(1)
+            return client.gather(futures)
         finally:
             if client is not scheduler:
                 client.close()
@@ -142,7 +152,14 @@ def run_seeds(
         from joblib import Parallel, delayed
 
         watched = WatchedJob(job, os.getpid())
-        return Parallel(n_jobs=n_jobs, backend="loky")(delayed(watched)(s) for s in seeds)
+        parallel = Parallel(n_jobs=n_jobs, backend="loky", return_as="generator")
+        out = []
+        desc = f"seeds done ({n_jobs} processes)"
+        with progress_bar(len(seeds), desc, progress, unit="seed") as bar:
+            for result in parallel(delayed(watched)(s) for s in seeds):
+                out.append(result)
+                bar.update(1)
+        return out
     return [job(s) for s in seeds]
 
 

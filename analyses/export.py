@@ -23,20 +23,35 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from mirror_analysis.model.perturb import Perturbation, Perturbed, lesion
-from mirror_analysis.probing.formats.export import MissingExtraError, check_target, require
-from mirror_analysis.probing.probes import Recording, record
-from mirror_analysis.progress import progress_bar
+from .cli_checks import (
+    CACHE_DEFAULT,
+    MAX_SEEDS,
+    PRESET_HELP,
+    CommandParser,
+    folder_argument,
+    int_argument,
+    preset_argument,
+    run_interruptible,
+    usage_error,
+)
 
-from .cli_checks import folder_argument, run_interruptible, usage_error
-from .common import REPRODUCE_PRESETS, check_cache, reproduce_config, teacher_for
-from .probing import class_units, recording, trials, unit_classes
-from .report import check_writable
-from .subjects import Subject
+if TYPE_CHECKING:
+    from mirror_analysis.probing.probes import Recording
+
+    from .subjects import Subject
+
+# The model, the probing and the arena are imported when the command runs, not for its
+# parser: ``--help`` answers at once.
 
 PROG = "mirror-analysis export"
+#: The description of the command.
+DESCRIPTION = (
+    "Export each subject's recording (seeds 0 .. N-1 of 'mirror-analysis reproduce') as one "
+    "NWB 2 file: the intact network in every condition, an electrode-like stimulation and a "
+    "lesion of its mirror units (needs the [nwb] extra)."
+)
 #: Current (net-input units) of the export's stimulation block: the middle of the probing
 #: doses (``ProbeConfig.doses``, 0 .. 3).
 STIMULATION_CURRENT = 1.0
@@ -63,6 +78,11 @@ def step_seconds() -> float:
 def blocks(subject: Subject) -> list[Recording]:
     """The intact recording, then the stimulated and lesioned ones (none if the subject has
     no mirror units)."""
+    from mirror_analysis.model.perturb import Perturbation, Perturbed, lesion
+    from mirror_analysis.probing.probes import record
+
+    from .probing import class_units, recording, trials
+
     net, rows = subject.network, trials(subject)
     out = [recording(subject)]
     units = class_units(subject, PERTURBED_CLASS)
@@ -83,6 +103,8 @@ def export_seed(subject: Subject, folder: Path, *, spikes: bool, overwrite: bool
     """Write the subject's NWB file into ``folder``; returns its path."""
     from mirror_analysis.probing.formats.nwb import write_nwb
 
+    from .probing import unit_classes
+
     classes = unit_classes(subject)
     units = classes[classes["definition"] == "field"]
     return write_nwb(
@@ -100,14 +122,43 @@ def export_seed(subject: Subject, folder: Path, *, spikes: bool, overwrite: bool
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--nwb", type=folder_argument("--nwb"), required=True, help="output folder")
-    parser.add_argument("--preset", default="paper", help=f"one of {tuple(REPRODUCE_PRESETS)}")
-    parser.add_argument("--seeds", type=int, default=1, help="number of subjects (seeds)")
-    parser.add_argument("--cache-dir", type=folder_argument("--cache-dir"), help="cache folder")
-    parser.add_argument("--spikes", action="store_true", help="add a Poisson spike readout")
-    parser.add_argument("--overwrite", action="store_true", help="replace existing files")
-    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser = CommandParser(prog=PROG, description=DESCRIPTION)
+    parser.add_argument(
+        "--nwb",
+        type=folder_argument("--nwb"),
+        required=True,
+        metavar="DIR",
+        help="output folder of the NWB files, one per seed: sub-seed<seed>_ses-<preset>.nwb",
+    )
+    parser.add_argument(
+        "--preset",
+        type=preset_argument,
+        default="paper",
+        metavar="NAME",
+        help=f"the configuration of the reproduction: {PRESET_HELP}",
+    )
+    parser.add_argument(
+        "--seeds",
+        type=int_argument(1, MAX_SEEDS),
+        default=1,
+        metavar="N",
+        help="number of subjects: seeds 0 .. N-1, one file each",
+    )
+    parser.add_argument(
+        "--cache-dir",
+        type=folder_argument("--cache-dir"),
+        metavar="DIR",
+        help=f"cache folder (default: {CACHE_DEFAULT})",
+    )
+    parser.add_argument(
+        "--spikes",
+        action="store_true",
+        help="add a seeded Poisson spike readout of the HM rates (the units table)",
+    )
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace NWB files that exist in --nwb"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bars, no summary")
     return parser
 
 
@@ -117,13 +168,23 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: Any) -> int:
+    from mirror_analysis.probing.formats.export import MissingExtraError, check_target, require
+    from mirror_analysis.progress import progress_bar
+
+    from .common import check_cache, reproduce_config, teacher_for
+    from .report import check_writable
+    from .subjects import Subject
+
     try:
         require("pynwb")
         config = reproduce_config(args.preset, seeds=args.seeds)
         targets = [args.nwb / file_name(s, config.preset) for s in range(config.seeds)]
         for target in targets:  # refuse before any work
-            check_target(target, args.overwrite)
-        check_writable(args.nwb, "the NWB files")
+            try:
+                check_target(target, args.overwrite)
+            except FileExistsError as exc:  # the library names its argument, we our flag
+                raise FileExistsError(f"{target} exists; pass --overwrite to replace it") from exc
+        check_writable(args.nwb, "the NWB files", flag="--nwb")
     except (MissingExtraError, FileExistsError, PermissionError, ValueError) as exc:
         return usage_error(PROG, exc)
     from sim_bullet import resolve_cache_dir

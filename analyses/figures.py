@@ -78,18 +78,28 @@ def section(report: Report, subject: Subject) -> dict[str, object]:
             report.figure(
                 "fig3_input_codes",
                 plot_input_codes(net.config.codes),
-                "Fig. 3: the input codes (x, y, phi population codes; the words; the motor units)",
+                "Fig. 3: the network's inputs. Left: the vision code of one example state, x, "
+                "y and phi each a population code (a Gaussian hill of activation over its "
+                "input units). Middle: the three words, 4 phonemes (rows) x 20 phonetic "
+                "features (columns), black = active. Right: the motor input of each action "
+                "(rows) on the four motor units (columns), one unit active at a time.",
             ),
             report.figure(
                 "fig4a_motor_fields",
                 plot_motor_fields(net),
-                "Fig. 4a: the four motor units' receptive fields on the HM sheet",
+                f"Fig. 4a, seed {subject.seed}: each motor unit's receptive field on the HM "
+                f"sheet ({' x '.join(map(str, net.hm.grid_shape))} units), the top-down weight "
+                "W_td from every HM unit to that motor unit; darker = stronger, one grey scale "
+                "for the four panels (colour bar).",
             ),
             report.figure(
                 "fig4b_som_fields",
                 plot_som_fields(net, units),
-                f"Fig. 4b: SOM units {units} (neighbours on one row) on the HM sheet, "
-                "motor fields outlined",
+                f"Fig. 4b, seed {subject.seed}: SOM units {units} (neighbours on one row of "
+                "the SOM sheet, the row of the most frequent winner in the 'go' steps of "
+                "Figs. 5-6): each unit's weights from the HM sheet, darker = stronger, one "
+                "grey scale (colour bar). Coloured outlines: the four motor units' receptive "
+                "fields of Fig. 4a, where each reaches 50 % of its largest weight.",
             ),
             "Overlap (cosine) of each shown SOM unit's HM field with each motor field; the "
             "best match per unit:",
@@ -99,19 +109,42 @@ def section(report: Report, subject: Subject) -> dict[str, object]:
                 plot_activation_sequence(
                     rec_frames, rec_shapes, "Fig. 5: observation of 'go'", step_labels=labels
                 ),
-                "Fig. 5: recognition of ten 'go' steps (teacher's actions below)",
+                "Fig. 5: recognition of ten consecutive 'go' steps of a held-out "
+                "demonstration (vision and the teacher's motor input, language omitted), one "
+                "column per step. Column titles: the teacher's action (f = forward, b = "
+                "backward, r = turn right, l = turn left). Rows: the HM area's activation; "
+                "the SOM winner (drawn as a Gaussian of width 1 unit around it on the SOM "
+                "sheet); the language area reconstructed from the winner's weights (4 "
+                "phonemes x 20 features), which is compared with the three words. Each row "
+                "has its own grey scale, white 0 to black its largest value (colour bars).",
             ),
-            "Words recognised at the ten steps: " + ", ".join(map(str, recognised)) + ".",
+            "Words this network recognises at the ten steps: "
+            + ", ".join(map(str, recognised))
+            + ".",
             report.figure(
                 "fig6_performance_sequence",
                 plot_activation_sequence(
                     perf_frames, perf_shapes, "Fig. 6: performance of 'go'", step_labels=labels
                 ),
-                "Fig. 6: performance in the same ten states (HM step 1, SOM, HM step 2, motor)",
+                "Fig. 6: performance in the same ten states, from vision and the instruction "
+                "'go' without motor input. Rows: HM step 1, the HM area from vision alone; "
+                "the SOM winner (a Gaussian of width 1 unit around it); HM step 2, the HM "
+                "area reconstructed from the SOM winner; the four motor units it drives (f = "
+                "forward, b = backward, r = turn right, l = turn left; the most active one "
+                "is the action performed). Column titles: the teacher's action in that "
+                "state. Each row has its own grey scale, white 0 to black its largest value "
+                "(colour bars).",
             ),
         ]
     )
-    report.section(NAME, TITLE, __doc__.split("\n\n", 1)[1].strip() + "\n\n" + body)
+    n = subject.config.seeds
+    drawn = (
+        f"Drawn from one network, seed {subject.seed}, the first of the report's {n} seeds: "
+        "the figures, the table and the words below are this network's, not means over seeds."
+        if n > 1
+        else f"Drawn from the report's one network, seed {subject.seed}."
+    )
+    report.section(NAME, TITLE, drawn + "\n\n" + body)
     return {"fig4b_units": units, "fig5_words": [str(w) for w in recognised]}
 
 

@@ -16,8 +16,10 @@ import pandas as pd
 
 from mirror_analysis.model.encoding import ACTIONS
 from mirror_analysis.probing import lesions as L
-from mirror_analysis.stats.claims import format_interval
+from mirror_analysis.stats.claims import format_estimate, format_interval, interval
 from mirror_analysis.stats.summary import summarise
+
+from .wording import caveat, compared, means, of_seeds, over_seeds, seeds
 
 #: The lesioned classes of the unit classification (defined here, not taken from the
 #: classifier's list: the lesion experiment is about these two).
@@ -109,7 +111,7 @@ def dissociation_table(
     can = values[values["claim"] == "lesion_canonical_dissociation"]["value"]
     matched = effects[effects["kind"] == "matched"]
     subsampled = matched.groupby("lesion")["seed"].nunique()
-    note = ", ".join(f"{name} subsampled in {k} seed(s)" for name, k in subsampled.items())
+    note = ", ".join(f"{name} subsampled in {seeds(k)}" for name, k in subsampled.items())
     rows.append(
         {
             "lesion": CANONICAL,
@@ -212,9 +214,11 @@ def path_table(paths: pd.DataFrame) -> pd.DataFrame:
 
 
 # -- prose ----------------------------------------------------------------------------------
-def dissociation_text(effects: pd.DataFrame, values: pd.DataFrame) -> str:
-    """The dissociations, from the numbers, with intervals over seeds."""
-    texts = []
+def dissociation_text(effects: pd.DataFrame, values: pd.DataFrame, deficits: pd.DataFrame) -> str:
+    """The dissociations, from the numbers, with intervals over seeds (``deficits``:
+    :func:`mirror_analysis.probing.lesions.lesion_deficits` per seed)."""
+    n_all = int(effects["seed"].nunique())
+    texts: list[str] = []
 
     def of(lesion: str, kind: str, measure: str) -> pd.Series:
         rows = effects[
@@ -233,9 +237,13 @@ def dissociation_text(effects: pd.DataFrame, values: pd.DataFrame) -> str:
             texts.append(f"{LABELS[lesion].capitalize()} are empty in every seed: no lesion.")
             continue
         sizes = effects[(effects["lesion"] == lesion) & (effects["kind"] == "class")]
+        units = f"{sizes.drop_duplicates('seed')['n_units'].mean():.0f} units"
+        units += "" if n_all < 2 else " on average"
+        if not texts:  # the first sentence says what the paragraph's numbers are
+            units += f"; {over_seeds(n_all)}"
         text = (
-            f"Lesioning {LABELS[lesion]} ({sizes.drop_duplicates('seed')['n_units'].mean():.0f} "
-            f"units on average) costs {effect(of(lesion, 'class', 'performance_deficit'))} "
+            f"Lesioning {LABELS[lesion]} ({units}) costs "
+            f"{effect(of(lesion, 'class', 'performance_deficit'))} "
             f"of the way to chance in performance and "
             f"{effect(of(lesion, 'class', 'recognition_deficit'))} in recognition, a "
             f"dissociation of {effect(d)} against {effect(of(lesion, 'random', 'dissociation'))} "
@@ -244,11 +252,26 @@ def dissociation_text(effects: pd.DataFrame, values: pd.DataFrame) -> str:
         if lesion == MOTOR_RF:
             x = claim("lesion_rf_dissociation")
             text += (
-                f" (difference {effect(x)}, {_finite(x).size} seeds; tested in the claims "
+                f" (difference {effect(x)}, {seeds(_finite(x).size)}; tested in the claims "
                 "table as lesion_rf_dissociation)."
             )
         else:
-            text += "."
+            x = _finite(L.control_difference(deficits, lesion, by=["seed"]))
+            m, lo, hi = interval(x) if x.size else (np.nan,) * 3
+            text += f" (difference {format_estimate(m, lo, hi)}" + (
+                ": "
+                + compared(
+                    x.size,
+                    m,
+                    lo,
+                    hi,
+                    "the set's dissociation is larger than its controls'",
+                    "the set's dissociation is smaller than its controls'",
+                )
+                + ")."
+                if x.size > 1
+                else ")."
+            )
         texts.append(text)
     x = claim("lesion_canonical_dissociation")
     n = _finite(x).size
@@ -256,7 +279,7 @@ def dissociation_text(effects: pd.DataFrame, values: pd.DataFrame) -> str:
         texts.append(
             "At equal size (the larger class entering as the mean over random subsets of the "
             "smaller's size), the canonical lesion's dissociation minus the mirror lesion's is "
-            f"{effect(x)} ({n} seeds; tested in the claims table as "
+            f"{effect(x)} ({seeds(n)}; tested in the claims table as "
             "lesion_canonical_dissociation)."
         )
     else:
@@ -264,7 +287,7 @@ def dissociation_text(effects: pd.DataFrame, values: pd.DataFrame) -> str:
             "The canonical or the mirror class is empty in every seed, so canonical and mirror "
             "lesions cannot be compared (lesion_canonical_dissociation is undefined)."
         )
-    return " ".join(texts)
+    return " ".join([*texts, caveat(n_all)]).strip()
 
 
 def field_text(field_deficits: pd.DataFrame, values: pd.DataFrame) -> str:
@@ -283,9 +306,11 @@ def field_text(field_deficits: pd.DataFrame, values: pd.DataFrame) -> str:
         f"teacher's action is that unit's by {effect(spec['diagonal'], 0)} per 1000 such "
         f"steps and on the other actions' steps by {effect(spec['off_diagonal'], 0)}; "
         "diagonal minus "
-        f"off-diagonal {effect(x, 0)} ({_finite(x).size} seeds; tested in the claims table as "
-        f"lesion_rf_action_specific). In the mean table {len(hits)} of {len(own)} fields harm "
-        "their own action most" + (f" ({', '.join(repr(a) for a in hits)})." if hits else ".")
+        f"off-diagonal {effect(x, 0)} ({over_seeds(_finite(x).size)}; tested in the claims "
+        f"table as lesion_rf_action_specific). In "
+        + ("this seed's table" if field_deficits["seed"].nunique() < 2 else "the mean table")
+        + f" {len(hits)} of {len(own)} fields harm their own action most"
+        + (f" ({', '.join(repr(a) for a in hits)})." if hits else ".")
     )
 
 
@@ -298,10 +323,15 @@ def curves_text(curves: pd.DataFrame, chance: pd.DataFrame, auc: pd.DataFrame) -
     if len(targeted) and len(rand):
         worst = targeted.index[-1]
         above = [o for o, v in targeted.items() if v > rand.max()]
+        n = int(a["seed"].nunique())
         texts.append(
-            f"Along the ablation curves the mean Table 1 error is {rand.mean():.0f} per 1000 "
-            f"steps for random orders (range {rand.min():.0f}-{rand.max():.0f} over orders and "
-            f"seeds) and highest for the {worst!r} order ({targeted[worst]:.0f}); "
+            "Averaged over the ablated fractions, the Table 1 error is "
+            f"{rand.mean():.0f} per 1000 steps for random orders (mean; range "
+            f"{rand.min():.0f}-{rand.max():.0f} over orders"
+            + (" and seeds" if n > 1 else "")
+            + f") and highest for the {worst!r} order ({targeted[worst]:.0f}"
+            + ("" if n < 2 else f", mean over {n} seeds")
+            + "); "
             + (
                 f"{len(above)} of {len(targeted)} targeted orders lie above every random one "
                 f"({', '.join(repr(o) for o in above)})."
@@ -319,13 +349,13 @@ def curves_text(curves: pd.DataFrame, chance: pd.DataFrame, auc: pd.DataFrame) -
 
         def answers(frame: pd.DataFrame) -> str:
             counts = frame["answer"].value_counts()
-            return ", ".join(f"{a!r} ({k} of {len(frame)} seeds)" for a, k in counts.items())
+            return ", ".join(f"{a!r} ({of_seeds(k, len(frame))})" for a, k in counts.items())
 
         texts.append(
             f"With every unit ablated the network answers the action {answers(cp)} and the "
             f"word {answers(cr)} whatever the input; chance is the base rate of those answers, "
             f"{cp['value'].mean():.0f} errors per 1000 steps and {cr['value'].mean():.1%} "
-            "recognition (means over seeds), "
+            f"recognition ({means(len(cp))}), "
             + ("where every curve ends." if same else "yet the curves end elsewhere (a bug).")
         )
         rnd = overall(curves[(curves["order"] == RANDOM) & (curves["test"] == "performance")])
@@ -340,26 +370,41 @@ def curves_text(curves: pd.DataFrame, chance: pd.DataFrame, auc: pd.DataFrame) -
     return " ".join(texts)
 
 
-def path_sentence(paths: pd.DataFrame, intact: float) -> str:
-    """Where the lesions act, from the numbers (``intact``: the intact network's errors)."""
+def path_sentence(paths: pd.DataFrame, intact: pd.Series) -> str:
+    """Where the lesions act, from the numbers, as far as the seeds carry it (``intact``:
+    the intact network's errors per 1000 steps per seed)."""
     rows = overall(paths) if len(paths) and "behaviour" in paths.columns else paths.iloc[0:0]
     if len(rows) == 0 or "path" not in rows.columns:
         return ""
-    mean = rows.groupby(["kind", "lesion", "path"])["value"].mean()
+    per_seed = rows[rows["kind"] == "class"].groupby(["lesion", "path", "seed"])["value"].mean()
+    base = float(intact.mean())
     parts = []
     for lesion in dict.fromkeys(rows["lesion"]):
-        keys = [("class", lesion, "input"), ("class", lesion, "output")]
-        if not all(k in mean.index for k in keys):
+        if not all((lesion, p) in per_seed.index for p in ("input", "output")):
             continue
-        i, o = mean[keys[0]], mean[keys[1]]
-        if max(i, o) < 1.1 * intact:
-            where = "changes little on either path"
-        else:
-            where = f"acts mainly on the {'output' if o > i else 'input'} path"
-        parts.append(
-            f"the {lesion!r} lesion gives {i:.0f} errors per 1000 steps on the input path (step "
-            f"1) and {o:.0f} on the output path (step 2), so it {where}"
+        i, o = per_seed[(lesion, "input")], per_seed[(lesion, "output")]
+        x = (i - o).dropna().to_numpy(float)
+        m, lo, hi = interval(x)
+        text = (
+            f"the {lesion!r} lesion gives {i.mean():.0f} errors per 1000 steps on the input "
+            f"path (step 1) and {o.mean():.0f} on the output path (step 2), input minus output "
+            f"{format_estimate(m, lo, hi, '+.0f')}: "
         )
+        if x.size < 2 and max(i.mean(), o.mean()) < 1.1 * base:
+            text += "in this seed it changes the errors little on either path"
+        else:
+            text += compared(
+                x.size,
+                m,
+                lo,
+                hi,
+                "it raises the errors more on the input path",
+                "it raises the errors more on the output path",
+            )
+        parts.append(text)
     if not parts:
         return ""
-    return f"Restricted to one path (intact: {intact:.0f}), " + "; ".join(parts) + "."
+    n = int(rows["seed"].nunique())
+    return (
+        f"Restricted to one path (intact: {base:.0f}; {over_seeds(n)}), " + "; ".join(parts) + "."
+    )

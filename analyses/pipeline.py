@@ -13,66 +13,56 @@ the names come from the scripts' declarations (:mod:`analyses.sections`).
 from __future__ import annotations
 
 import argparse
+import datetime
 import functools
 import importlib
 import importlib.metadata
 import json
 import platform
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 import mirror_analysis
 from mirror_analysis._threads import single_blas_thread
-from mirror_analysis.stats.claims import KINDS, VALUE_COLUMNS, evaluate, headline
-from sim_bullet.workers import cap_workers, usable_cpus
+from mirror_analysis.progress import progress_bar
+from sim_bullet.workers import cap_workers
 
-from .cli_checks import folder_argument, run_interruptible
-from .common import (
+from .claims import claims_section
+from .cli_checks import (
     DEFAULT_OUT,
-    REPRODUCE_PRESETS,
+    REPRODUCE_DESCRIPTION,
+    one_line,
+    reproduce_parser,
+    run_interruptible,
+)
+from .common import (
     ReproduceConfig,
     check_cache,
     reproduce_config,
     teacher_for,
 )
 from .engines import Concurrent, connect_scheduler, run_seeds
-from .registry import REGISTRY
 from .report import (
     Report,
     check_writable,
-    figure_and_table_files,
     read_report_summary,
     report_files,
 )
-from .sections import declared_sections
-from .subjects import TRAINING_STAGES, Subject
+from .report_index import found_section, merge_earlier, preamble, provenance_section
+from .sections import CLAIMS, FIGURES, all_sections, declared_sections
+from .subjects import STAGE_TITLES, TRAINING_STAGES, Subject
 
 _DECLARED = declared_sections()
 #: The experiments of the reproduction (``analyses/<name>.py``), imported when they run.
 REPRODUCTION = _DECLARED["reproduction"]
-#: Figures 3-6 of the paper (``analyses/figures.py``): one section from seed 0, no per-seed part.
-FIGURES = "figures"
 #: The probing experiments (``analyses/<name>.py``), imported when they run.
 PROBING = _DECLARED["probing"]
-CLAIMS = "claims"
-#: Family-wise level of each kind of the claims registry (Holm).
-CLAIMS_ALPHA = 0.05
-SECTIONS = (*REPRODUCTION, FIGURES, *PROBING, CLAIMS)
+SECTIONS = all_sections()
 DEFAULT_SECTIONS = (*REPRODUCTION, FIGURES)
-
-
-#: How the stage timings name the training of each model kind.
-MODEL_TITLES = {
-    "hierarchy-hm": "hierarchy HM area",
-    "hierarchy": "hierarchy SOM area",
-    "onestep-som": "one-step SOM",
-    "onestep-hm": "one-step HM",
-    "hierarchy-literal-som": "literal-schedule SOM",
-}
 
 
 def models_of(module: Any) -> tuple[str, ...]:
@@ -130,15 +120,18 @@ def seed_job(
         for kind in kinds:
             trainings.submit(
                 kind,
-                lambda k=kind: stage(f"train {MODEL_TITLES[k]}", lambda: subject.model(k)),
+                lambda k=kind: stage(f"train {STAGE_TITLES[k]}", lambda: subject.model(k)),
                 after=TRAINING_STAGES[kind],
             )
         # each experiment once its models are trained: those needing the hierarchy alone first
         ready = sorted(modules, key=lambda n: max(kinds.index(k) for k in models_of(modules[n])))
-        for name in ready:
-            for kind in models_of(modules[name]):
-                trainings.result(kind)
-            frames.update(stage(name, lambda m=modules[name]: m.per_seed(subject)))
+        with progress_bar(len(ready), f"seed {seed}: experiments", progress, "experiment") as bar:
+            for name in ready:
+                for kind in models_of(modules[name]):
+                    trainings.result(kind)
+                bar.set_postfix_str(name)
+                frames.update(stage(name, lambda m=modules[name]: m.per_seed(subject)))
+                bar.update(1)
     frames["timings"] = pd.DataFrame(timings)
     frames["inputs"] = pd.DataFrame(
         [{"seed": seed, "input": k, "key": v} for k, v in sorted(subject.keys.items())],
@@ -158,15 +151,19 @@ def run(
     cache_dir: Path | None = None,
     progress: bool = True,
     overwrite: bool = False,
+    command: str | None = None,
 ) -> dict[str, Any]:
     """Run the experiments ``only`` for every seed and write the report.
 
     The default is the reproduction (every section but the probing ones); ``with_probing``
     adds the probing experiments and the table of the paper's claims. Sections written
     earlier into ``out`` by a run of the same configuration, package version and inputs
-    stay in the report's index. A folder holding the report of another configuration is
-    refused unless ``overwrite`` (then that report's files are replaced); a folder holding
-    other files of the report's names (e.g. a repository's README.md) is always refused.
+    stay in the report's index, and the earlier runs stay in its provenance
+    (``summary['runs']``: per run its ``command``, when it finished, its engine, wall time
+    and stage times). A folder holding the report of another configuration is refused
+    unless ``overwrite`` (then that report's files are replaced); a folder holding other
+    files of the report's names (e.g. a repository's README.md) is always refused.
+    ``command`` is how the run was asked for (the command line), as the provenance shows it.
     """
     if only is None:
         names = DEFAULT_SECTIONS + ((*PROBING, CLAIMS) if with_probing else ())
@@ -183,7 +180,7 @@ def run(
         "seeds": seeds,
         "package_version": mirror_analysis.__version__,
     }
-    earlier = check_report_folder(out, identity, overwrite=overwrite)
+    earlier = check_report_folder(out, identity, overwrite=overwrite, preset=config.preset)
     from sim_bullet import resolve_cache_dir
 
     cache = check_cache(resolve_cache_dir(cache_dir))
@@ -201,51 +198,70 @@ def run(
     t0 = time.perf_counter()
     try:
         teacher_for(config.mode, cache)  # trains the docking learner once, before any worker
-        results = run_seeds(job, seeds, workers=workers, scheduler=client)
+        results = run_seeds(job, seeds, workers=workers, scheduler=client, progress=progress)
     finally:
         if client is not None and client is not scheduler:
             client.close()
     frames = {key: pd.concat([r[key] for r in results], ignore_index=True) for key in results[0]}
     report = Report(out)
     findings: dict[str, Any] = {}
-    for name in names:
-        module = experiment(name)
-        if module is not None:
-            findings.update(module.section(report, frames))
-    if FIGURES in names:
-        findings.update(script(FIGURES).section(report, Subject(config, 0, cache)))
-    if CLAIMS in names:
-        claims_rng = Subject(config, 0, cache).rng("claims")
-        findings.update(claims_section(report, findings, claims_rng))
+    with progress_bar(len(names), "report sections", progress, "section") as bar:
+        for name in sorted(names, key=lambda n: n == CLAIMS):  # the claims read the others
+            bar.set_postfix_str(name)
+            if name == FIGURES:
+                findings.update(script(FIGURES).section(report, Subject(config, 0, cache)))
+            elif name == CLAIMS:
+                claims_rng = Subject(config, 0, cache).rng("claims")
+                findings.update(claims_section(report, findings, claims_rng))
+            else:
+                findings.update(experiment(name).section(report, frames))
+            bar.update(1)
     timings = frames["timings"].groupby("stage", sort=False)["seconds"].sum().round(2)
     inputs = {
         str(seed): dict(zip(group["input"], group["key"], strict=True))
         for seed, group in frames["inputs"].groupby("seed", sort=True)
+    }
+    this_run = {
+        "command": command or "analyses.pipeline.run (Python)",
+        "finished": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "experiments": list(names),
+        "engine": "dask" if client is not None else ("joblib" if parallel else "in-process"),
+        "workers": workers,
+        "wall_seconds": round(time.perf_counter() - t0, 2),
+        "stage_seconds_summed_over_seeds": timings.to_dict(),
+        "versions": versions(),
     }
     summary = {
         "config": config.to_dict(),
         **identity,
         "experiments": list(names),
         **({"probing": probing_settings(config)} if set(PROBING) & set(names) else {}),
-        "engine": "dask" if client is not None else ("joblib" if parallel else "in-process"),
-        "workers": workers,
-        "wall_seconds": round(time.perf_counter() - t0, 2),
-        "stage_seconds_summed_over_seeds": timings.to_dict(),
-        "versions": versions(),
+        "runs": [this_run],
         "inputs": inputs,
         "files": report.files,
         "results": findings,
     }
     summary, stale = merge_earlier(earlier, summary, out)
     report.remove(stale)
-    report.write_index("Reproduction report", preamble(config, summary), summary, SECTIONS)
+    ran = [m for m in map(experiment, summary["experiments"]) if m is not None]
+    report.write_index(
+        "Reproduction report",
+        "\n\n".join([found_section(config, summary, ran), preamble(config)]),
+        summary,
+        SECTIONS,
+        closing=provenance_section(summary),
+    )
     return summary
 
 
 def check_report_folder(
-    out: Path, identity: dict[str, Any], *, overwrite: bool
+    out: Path, identity: dict[str, Any], *, overwrite: bool, preset: str | None = None
 ) -> dict[str, Any] | None:
     """Check the report folder before any work; returns the earlier report's summary, if any.
+
+    ``identity`` is the run's ``config_hash``, ``seeds`` and ``package_version`` (the
+    top-level keys of ``summary.json``); ``preset``, the run's preset, is named beside the
+    earlier report's (its ``config['preset']``) when they differ.
 
     Raises
     ------
@@ -253,9 +269,11 @@ def check_report_folder(
         The folder holds files of the report's names that no report of this package wrote
         (e.g. a repository's README.md), or the report of another configuration, seeds or
         package version while ``overwrite`` is false.
+    PermissionError
+        The folder cannot be created or written, or is a file.
     """
     out = Path(out)
-    check_writable(out)
+    check_writable(out, flag="--out")
     earlier = read_report_summary(out)
     if earlier is None:
         clash = sorted(p.name for p in report_files(out) if p.exists())
@@ -267,12 +285,25 @@ def check_report_folder(
         return None
     found = {k: earlier.get(k) for k in identity}
     if found != identity and not overwrite:
-        differs = ", ".join(
-            f"{k} {found[k]!r} (now {identity[k]!r})" for k in identity if found[k] != identity[k]
-        )
+        config = earlier.get("config")
+        before = config.get("preset") if isinstance(config, dict) else None
+        differs = []
+        if before is not None and preset is not None and before != preset:
+            differs.append(f"preset {before!r} (now {preset!r})")
+
+        def shown(key: str, value: Any) -> str:  # seeds [0, 1, 2] -> 'seeds 0 .. 2'
+            if key == "seeds" and isinstance(value, list) and value == list(range(len(value))):
+                return {0: "no seeds", 1: "seed 0"}.get(len(value), f"seeds 0 .. {len(value) - 1}")
+            return f"seeds {value}" if key == "seeds" else str(value)
+
+        names = {"config_hash": "configuration hash ", "package_version": "package version "}
+        for key in identity:  # another preset already says that the configuration differs
+            if found[key] != identity[key] and not (key == "config_hash" and differs):
+                was, now = shown(key, found[key]), shown(key, identity[key])
+                differs.append(f"{names.get(key, '')}{was} (now {now})")
         raise ValueError(
-            f"--out {out} holds the report of another run ({differs}); pass --overwrite to "
-            "replace it, or choose another folder"
+            f"--out {out} holds the report of another run: {', '.join(differs)}; pass "
+            "--overwrite to replace it, or choose another --out"
         )
     return earlier
 
@@ -282,90 +313,6 @@ def probing_settings(config: ReproduceConfig) -> dict[str, Any]:
     from .probing import PROBE_PRESETS
 
     return PROBE_PRESETS[config.preset].to_dict()
-
-
-def merge_earlier(
-    earlier: dict[str, Any] | None, summary: dict[str, Any], out: Path
-) -> tuple[dict[str, Any], list[str]]:
-    """Keep the sections an earlier run of the same configuration wrote into the folder.
-
-    The earlier run must have the same configuration hash, seeds and package version, and
-    every input both runs used must have the same content key; otherwise none of its
-    sections are kept. Returns the merged summary and the earlier report's files that are
-    neither kept nor rewritten (to be removed, so the folder never mixes two runs).
-    """
-    if earlier is None:
-        return summary, []
-    files = earlier.get("files")
-    if not isinstance(files, dict):  # a report of an earlier version: it owned all of these
-        files = {n: [f"{n}.md"] for n in earlier.get("experiments", [])}
-        files["figures and tables"] = figure_and_table_files(out)
-    same = all(earlier.get(k) == summary[k] for k in ("config_hash", "seeds", "package_version"))
-    if same:
-        before, now = earlier.get("inputs") or {}, summary["inputs"]
-        same = isinstance(before, dict) and all(
-            before.get(seed, {}).get(name, key) == key
-            for seed, keys in now.items()
-            for name, key in keys.items()
-        )
-    rewritten = {f for fs in summary["files"].values() for f in fs}
-    if not same:
-        stale = [f for fs in files.values() for f in fs if f not in rewritten]
-        return summary, stale
-    kept = [n for n in earlier.get("experiments", []) if n not in summary["experiments"]]
-    merged = dict(summary)
-    merged["experiments"] = [n for n in SECTIONS if n in {*kept, *summary["experiments"]}]
-    merged["results"] = {**earlier.get("results", {}), **summary["results"]}
-    merged["inputs"] = {
-        seed: {**(earlier.get("inputs") or {}).get(seed, {}), **keys}
-        for seed, keys in summary["inputs"].items()
-    }
-    merged["files"] = {**{n: files.get(n, []) for n in kept}, **summary["files"]}
-    return merged, []
-
-
-def claims_section(
-    report: Report, findings: dict[str, Any], rng: np.random.Generator
-) -> dict[str, Any]:
-    """The registry of the paper's claims, tested on every probing section's per-seed values.
-
-    Every section that ran contributes its ``claim_values_<section>``; the registered
-    claims of sections that did not run are left out. One sign-flip test over seeds per
-    row (equivalence tests for "no effect" claims), Holm-corrected within each kind.
-    """
-    ran = [k.removeprefix("claim_values_") for k in findings if k.startswith("claim_values_")]
-    if not ran:
-        raise ValueError("no probing section reported claim values; run the probing experiments")
-    values = pd.DataFrame(
-        [row for key, rows in findings.items() if key.startswith("claim_values_") for row in rows],
-        columns=list(VALUE_COLUMNS),
-    )
-    entries = [c for section in REGISTRY if section in ran for c in REGISTRY[section]]
-    table = evaluate(entries, values, alpha=CLAIMS_ALPHA, rng=rng)
-    shown = table.drop(columns=["kind"])
-    parts = [
-        "The registry of `analyses/registry.py`, declared before anything is computed: per "
-        "row the paper's sentence, the per-seed quantity and its test. Seeds are subjects: "
-        "each row is one exact sign-flip test over the seeds' values (an equivalence test, "
-        "TOST, with the margin stated for the claims that something does not happen), "
-        f"Holm-corrected within each kind at alpha = {CLAIMS_ALPHA:g}. The estimate is the "
-        "mean over seeds with its 95 % interval (on the logit scale for rates and "
-        "fractions). 'needs >= N seeds' means the family's first Holm step cannot be "
-        "reached with fewer seeds: neither pass nor fail.",
-        headline(table),
-    ]
-    titles = {
-        "claim": "Claims the paper makes about its model (counted in the headline)",
-        "consistency check": "Consistency checks: these follow from the architecture",
-        "analogy": "Analogies: the paper's sentence is about primate cortex",
-    }
-    for kind in KINDS:
-        rows = shown[table["kind"] == kind]
-        if len(rows):
-            name = "claims" if kind == "claim" else f"claims_{kind.replace(' ', '_')}"
-            parts += [f"**{titles[kind]}**", report.table(name, rows)]
-    report.section(CLAIMS, "The paper's claims, tested", "\n\n".join(parts))
-    return {"claims": table.to_dict(orient="records")}
 
 
 def versions() -> dict[str, str]:
@@ -378,70 +325,34 @@ def versions() -> dict[str, str]:
     return out
 
 
-def preamble(config: ReproduceConfig, summary: dict[str, Any]) -> str:
-    stages = ", ".join(
-        f"{k} {v:.0f} s" for k, v in summary["stage_seconds_summed_over_seeds"].items()
-    )
-    return (
-        f"Preset `{config.preset}`, {config.seeds} seed(s) (each its own demonstrations and "
-        f"initial weights), demonstrations in `{config.mode}` mode; configuration hash "
-        f"`{summary['config_hash']}`. Generated by `mirror-analysis reproduce` in "
-        f"{summary['wall_seconds']:.0f} s ({summary['engine']}, {summary['workers']} worker(s)); "
-        f"stage times summed over seeds: {stages}. Intervals are 95 % Student-t intervals over "
-        "seeds, on the logit scale of their range for bounded quantities (rates, shares and "
-        "errors per 1000 steps), so they never leave it. Machine-readable summary: "
-        "`summary.json`."
-    )
+def build_parser(
+    prog: str, with_only: bool, description: str | None = None
+) -> argparse.ArgumentParser:
+    """The parser of ``reproduce`` (``with_only``), ``probe`` and each experiment script:
+    :func:`analyses.cli_checks.reproduce_parser` (``description``: default reproduce's)."""
+    return reproduce_parser(prog, description or REPRODUCE_DESCRIPTION, with_only=with_only)
 
 
-def build_parser(prog: str, with_only: bool) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=prog, description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--preset", default="paper", help=f"one of {tuple(REPRODUCE_PRESETS)}")
-    parser.add_argument("--seeds", type=int, default=1, help="number of subjects (seeds)")
-    parser.add_argument(
-        "--workers",
-        type=int,
-        default=usable_cpus(),
-        help="seeds in parallel processes, or for one seed the processes recording its "
-        "demonstrations and the threads training its networks (default: every usable CPU, "
-        f"{usable_cpus()} here); 1 runs everything in turn",
-    )
-    parser.add_argument(
-        "--out",
-        type=folder_argument("--out"),
-        default=DEFAULT_OUT,
-        help=f"report folder (default ./{DEFAULT_OUT}; never the committed reports/)",
-    )
-    parser.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace a report of another configuration in --out",
-    )
-    parser.add_argument("--scheduler", help="Dask scheduler address (runs seeds on it)")
-    parser.add_argument(
-        "--cache-dir",
-        type=folder_argument("--cache-dir"),
-        help="cache folder (default $MIRROR_ANALYSIS_CACHE or ~/.cache/mirror-analysis)",
-    )
-    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
-    parser.add_argument("--quiet", action="store_true", help="no progress bars")
-    if with_only:
-        parser.add_argument("--only", nargs="+", choices=SECTIONS, help="run only these")
-        parser.add_argument(
-            "--with-probing",
-            action="store_true",
-            help="also run the probing experiments (as 'mirror-analysis probe' does)",
-        )
-    return parser
+def cli_main(
+    argv: list[str] | None,
+    prog: str,
+    only: list[str] | None = None,
+    *,
+    description: str | None = None,
+    args: argparse.Namespace | None = None,
+) -> int:
+    """The command line of ``reproduce``, ``probe`` (``only``: its experiments) and each
+    experiment script (``only=[name]``); ``args``: already parsed by :func:`build_parser`
+    (the commands parse before importing the pipeline, so that ``--help`` answers at once).
+    """
+    parser = build_parser(prog, with_only=only is None, description=description)
+    if args is None:
+        args = parser.parse_args(argv)
+    command = " ".join([prog, *(sys.argv[1:] if argv is None else argv)])
+    return run_interruptible(prog, lambda: _cli_run(parser, args, prog, only, command))
 
 
-def cli_main(argv: list[str] | None, prog: str, only: list[str] | None = None) -> int:
-    parser = build_parser(prog, with_only=only is None)
-    args = parser.parse_args(argv)
-    return run_interruptible(prog, lambda: _cli_run(parser, args, prog, only))
-
-
-def _cli_run(parser: argparse.ArgumentParser, args: Any, prog: str, only: Any) -> int:
+def _cli_run(parser: argparse.ArgumentParser, args: Any, prog: str, only: Any, command: str) -> int:
     try:
         config = reproduce_config(args.preset, seeds=args.seeds)
         summary = run(
@@ -454,12 +365,13 @@ def _cli_run(parser: argparse.ArgumentParser, args: Any, prog: str, only: Any) -
             cache_dir=args.cache_dir,
             progress=not args.quiet,
             overwrite=args.overwrite,
+            command=command,
         )
     except (ValueError, PermissionError, RuntimeError) as exc:
-        parser.exit(2, f"{prog}: error: {exc}\n")
+        parser.exit(2, f"{prog}: error: {one_line(exc)}\n")
     if args.json:
         print(json.dumps(summary, indent=2, default=str))
     else:
         index = (args.out / "README.md").resolve()
-        print(f"report written to {index} in {summary['wall_seconds']:.0f} s")
+        print(f"report written to {index} in {summary['runs'][-1]['wall_seconds']:.0f} s")
     return 0

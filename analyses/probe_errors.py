@@ -26,6 +26,7 @@ import pandas as pd
 from scipy import stats
 
 from mirror_analysis.model.encoding import ACTIONS, WORDS
+from mirror_analysis.plots.intervals import mean_note
 from mirror_analysis.plots.lesions import plot_action_confusion, plot_recognition_errors
 from mirror_analysis.reproduction.error_tables import (
     recognition_error_tables,
@@ -33,7 +34,7 @@ from mirror_analysis.reproduction.error_tables import (
     worst_unit_agreement,
 )
 from mirror_analysis.reproduction.table1 import PAPER_TABLE1, SIGNS, table1_counts
-from mirror_analysis.stats.claims import format_interval
+from mirror_analysis.stats.claims import format_estimate, format_interval
 
 from . import registry
 from .entry import entry_points
@@ -42,6 +43,7 @@ from .probing import cached_together, probe_config
 from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
+from .wording import of_seeds, over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 70)
@@ -284,10 +286,11 @@ def action_shift(confusion: pd.DataFrame) -> str:
     shares = counts.div(counts.sum(axis=1), axis=0)
     change = (shares - shares.loc[INTACT]).drop(INTACT)
     lesion, action = change.abs().stack().idxmax()
+    pooled = "this seed" if confusion["seed"].nunique() < 2 else "all seeds' steps pooled"
     return (
-        f"The largest shift of the student's choices is after the {lesion!r} lesion: "
-        f"'{action}' goes from {shares.loc[INTACT, action]:.0%} of all performed actions to "
-        f"{shares.loc[lesion, action]:.0%}."
+        f"The largest shift of the student's choices ({pooled}) is after the {lesion!r} "
+        f"lesion: '{action}' goes from {shares.loc[INTACT, action]:.0%} of all performed "
+        f"actions to {shares.loc[lesion, action]:.0%}."
     )
 
 
@@ -296,46 +299,74 @@ def _excess(values: pd.DataFrame, word: str) -> str:
     return format_interval(x, fmt="+.0f")
 
 
+def _largest(summary: pd.DataFrame) -> tuple[str, str]:
+    """The lesion with the largest mean of ``summary`` (``lesion, mean, ci_low, ci_high,
+    n``; intact left out) and how far the seeds single it out: ``''`` with one seed, else
+    whether its interval lies above every other lesion's (non-overlapping intervals)."""
+    rows = summary[summary["lesion"] != INTACT].set_index("lesion")
+    worst = str(rows["mean"].idxmax())
+    others = rows.drop(worst)
+    if int(rows["n"].min()) < 2 or others.empty:
+        return worst, ""
+    if (rows.at[worst, "ci_low"] > others["ci_high"]).all():
+        return worst, "its interval lies above every other lesion's"
+    near = [repr(o) for o in others.index[others["ci_high"] >= rows.at[worst, "ci_low"]]]
+    which = f"that of {near[0]}" if len(near) == 1 else f"those of {', '.join(near)}"
+    return worst, f"its interval overlaps {which}: the seeds do not single it out"
+
+
 def interpretation(
     beside: pd.DataFrame,
-    lesioned: pd.DataFrame,
+    errors: pd.DataFrame,
     rec: pd.DataFrame,
     confusion: pd.DataFrame,
     values: pd.DataFrame,
 ) -> str:
-    """Two or three sentences computed from the numbers."""
+    """Two or three sentences computed from the numbers (``errors``: the per-seed Table 1
+    rows under every lesion; ``rec``: recognition errors over seeds)."""
     texts = []
     n_seeds = int(beside["n_seeds"].max())
     parts = []
     for row in beside.itertuples():
+        agree = (
+            f"{row.paper_seeds} of {n_seeds} seeds agree"
+            if n_seeds > 1
+            else ("this seed agrees" if row.paper_seeds else "this seed does not agree")
+        )
         parts.append(
-            f"'{row.behaviour}' fails most on {row.modal} in {row.modal_seeds} of {n_seeds} "
-            f"seeds (paper: {row.paper}; {row.paper_seeds} of {n_seeds} seeds agree; the "
+            f"'{row.behaviour}' fails most on {row.modal} in "
+            f"{of_seeds(row.modal_seeds, n_seeds)} (paper: {row.paper}; {agree}; the "
             f"paper's cell minus the mean of the other seven: "
             f"{_excess(values, row.behaviour)} errors per 1000 steps)"
         )
     texts.append(
         "Table 1's braces column: "
         + "; ".join(parts)
-        + " (mean over seeds [95 % interval]; tested over seeds in the claims table)."
+        + f" ({over_seeds(n_seeds)}; tested over seeds in the claims table)."
     )
-    wide = lesioned.pivot(index="lesion", columns="behaviour", values="mean")
-    if INTACT in wide.index and len(wide) > 1:
-        total = wide.mean(axis=1)
-        worst = total.drop(INTACT).idxmax()
+    per_seed = errors.groupby(["lesion", "seed"])["errors_per_1000"].mean().reset_index()
+    total = summarise_over_seeds(per_seed, "errors_per_1000", ["lesion"], bounds=PER_1000)
+    if INTACT in set(total["lesion"]) and len(total) > 1:
+        worst, single = _largest(total)
+        at = total.set_index("lesion")[["mean", "ci_low", "ci_high"]]
+        wide = errors[errors["lesion"] == worst].groupby("behaviour")["errors_per_1000"].mean()
         texts.append(
-            f"Under lesions the mean Table 1 error over behaviours goes from "
-            f"{total[INTACT]:.0f} (intact) up to {total[worst]:.0f} per 1000 steps after "
-            f"lesioning the {worst!r} units, whose worst behaviour is "
-            f"'{wide.loc[worst].idxmax()}' ({wide.loc[worst].max():.0f})."
+            "Under lesions the Table 1 error averaged over behaviours ("
+            + ("this seed" if n_seeds < 2 else f"mean over {n_seeds} seeds [95 % interval]")
+            + f") goes from {format_estimate(*at.loc[INTACT], fmt='.0f')} per 1000 steps "
+            f"intact to at most {format_estimate(*at.loc[worst], fmt='.0f')} after lesioning "
+            f"the {worst!r} units"
+            + (f" ({single})" if single else "")
+            + f", whose worst behaviour is '{wide.idxmax()}' ({wide.max():.0f})."
         )
-    allrec = rec[rec["behaviour"] == "all"].set_index("lesion")["mean"]
-    if INTACT in allrec.index and len(allrec) > 1:
-        worst = allrec.drop(INTACT).idxmax()
+    allrec = rec[rec["behaviour"] == "all"]
+    if INTACT in set(allrec["lesion"]) and len(allrec) > 1:
+        worst, single = _largest(allrec)
+        rate = allrec.set_index("lesion")[["mean", "ci_low", "ci_high"]]
         texts.append(
-            f"Recognition errs on {allrec[INTACT]:.1%} of held-out steps intact and on "
-            f"{allrec[worst]:.1%} after the {worst!r} lesion, the most damaging one for "
-            "recognition."
+            f"Recognition errs on {format_estimate(*rate.loc[INTACT], fmt='.1%')} of held-out "
+            f"steps intact and on at most {format_estimate(*rate.loc[worst], fmt='.1%')}, after "
+            f"the {worst!r} lesion" + (f" ({single})" if single else "") + "."
         )
     shift = action_shift(confusion)
     if shift:
@@ -367,6 +398,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         order,
     )
     intact_seed = with_wilson(t_errors[t_errors["lesion"] == INTACT].drop(columns="lesion"))
+    n, steps = int(t_errors["seed"].nunique()), int(t_errors["steps"].max())
     values = most_failing_values(t_conf)
     beside_cols = [
         "behaviour",
@@ -386,9 +418,11 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     body = "\n\n".join(
         [
             __doc__.split("\n\n", 1)[1].strip(),
-            "Table 1 over seeds beside the paper (errors per 1000 steps, mean and 95 % "
-            "Student-t interval over seeds on the logit scale of [0, 1000], as in the Table 1 "
-            "section; most failing unit per seed):",
+            "Table 1 beside the paper (errors per 1000 steps; "
+            + over_seeds(n, "95 % Student-t interval on the logit scale of [0, 1000]")
+            + f"; as in the Table 1 section; most failing unit per seed, `modal_count` its "
+            f"mean count of a seed's {steps:,} steps per behaviour, `paper_count` the "
+            "paper's of 1000):",
             report.table("probe_errors_table1", beside[beside_cols], digits=1),
             "Table 1 per seed (`errors_low`-`errors_high`: the 95 % Wilson interval of the "
             "seed's error count over its independent random states, per 1000 steps; "
@@ -398,8 +432,11 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "probe_errors_actions",
                 plot_action_confusion(t_conf[t_conf["lesion"] == INTACT], value="rate"),
-                "Behaviour x motor unit: the share of the teacher's action performed as each "
-                "action by the student (mean over seeds, intact network)",
+                "Behaviour x motor unit, intact network, Table 1 states: for each behaviour "
+                "(panels) and teacher's action (rows), the share of those steps the student "
+                "performs as each action (columns; rows sum to 1; "
+                f"{mean_note(t_conf['seed'].nunique())}; darker: larger share, colour bar). Blank "
+                "rows: the teacher never takes that action in that behaviour.",
             ),
             report.table(
                 "probe_errors_actions",
@@ -407,9 +444,11 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
                     conf_pooled, ["behaviour", "teacher_action"], "student_action", list(ACTIONS), 2
                 ),
             ),
-            "Table 1 under each class lesion, in the paper's format: errors per 1000 steps "
-            "(mean over seeds, 95 % interval over seeds as above); the most failing unit of "
-            "all seeds' steps with its count per seed:",
+            "Table 1 under each class lesion, in the paper's format: errors per 1000 steps ("
+            + over_seeds(n, "95 % interval as above")
+            + "); the most failing unit of "
+            + ("the seed's" if n < 2 else "all seeds'")
+            + f" steps with its mean count per seed (of {steps:,} steps per behaviour):",
             report.table(
                 "probe_errors_table1_lesions",
                 lesion_table1(lesioned, t_conf, _lesion_order(t_errors)),
@@ -417,22 +456,28 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "probe_errors_actions_lesions",
                 plot_action_confusion(t_conf, value="rate", by="lesion"),
-                "Behaviour x motor unit under each class lesion (share of the teacher's action "
-                "performed as each action, mean over seeds)",
+                "Behaviour x motor unit, intact (top row) and with every unit of one set "
+                "lesioned (one row per set: the canonical units, the mirror units, every unit "
+                "in a motor unit's receptive field): the share of each teacher's action "
+                "(rows) performed as each action (columns), as in the figure above ("
+                f"{mean_note(t_conf['seed'].nunique())}).",
             ),
             report.figure(
                 "probe_errors_recognition",
                 plot_recognition_errors(r_conf, value="fraction", by="lesion"),
-                "Recognition error tables: share of each behaviour's held-out steps "
-                "recognised as each word (mean over seeds), intact and under each lesion",
+                "Recognition error tables: the share of each demonstrated behaviour's "
+                "held-out steps (rows) recognised as each word (columns; language omitted; "
+                "rows sum to 1), intact (first) and with each set lesioned ("
+                f"{mean_note(r_conf['seed'].nunique())}; darker: larger share).",
             ),
-            "Recognition error rate per behaviour (mean over seeds, 95 % Student-t interval "
-            "over seeds on the logit scale, inside [0, 1]):",
+            "Recognition error rate per behaviour ("
+            + over_seeds(n, "95 % Student-t interval on the logit scale, inside [0, 1]")
+            + "):",
             report.table(
                 "probe_errors_recognition",
                 wide_cells(rec_pooled, ["lesion"], "behaviour", [*WORDS, "all"], 3),
             ),
-            interpretation(beside, lesioned, rec_pooled, t_conf, values),
+            interpretation(beside, t_errors, rec_pooled, t_conf, values),
         ]
     )
     report.section(NAME, TITLE, body)

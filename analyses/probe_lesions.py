@@ -24,6 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
+from mirror_analysis.plots.intervals import interval_note
 from mirror_analysis.plots.lesions import (
     plot_ablation_curves,
     plot_class_lesions,
@@ -59,6 +60,7 @@ from .probing import cached, class_units, probe_config, recording, trials
 from .report import Report
 from .subjects import Subject
 from .table1 import states
+from .wording import over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 60)
@@ -274,6 +276,7 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     chance = frames["probe_lesions_chance"]
     paths = frames.get("probe_lesions_paths", pd.DataFrame())
     deficits = L.lesion_deficits(classes, chance, by=["seed"])
+    n_seeds = int(classes["seed"].nunique())
     field_deficits = L.action_deficits(fields, by=["seed"])
     values = claim_values(deficits, field_deficits, classes["seed"].unique())
     effects = set_effects(deficits)
@@ -286,25 +289,41 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         report.figure(
             "probe_lesions_dissociation",
             plot_dissociation(deficits),
-            "Deficits (0 intact, 1 chance) in performance and in recognition after lesioning "
-            "each set whole, after size-matched random sets and, for the larger of the "
-            "canonical and mirror classes, after random subsets to the smaller's size (mean "
-            "over seeds, 95 % t interval)",
+            "Deficits in performance and in recognition, the score's change from the intact "
+            "network scaled so that 0 is intact and 1 is chance (the score of a network "
+            "answering one constant action and word), after lesioning each set whole "
+            "(solid), after size-matched random sets (dashed) and, for the larger of the "
+            "canonical and mirror classes, after random subsets of it to the smaller's size "
+            "(dotted; random draws averaged per seed first). Lines crossing between the "
+            "two tests are a double dissociation ("
+            + interval_note(
+                n_seeds, "mean over seeds; error bars: 95 % Student-t interval over seeds"
+            )
+            + ")",
         ),
-        "Dissociations (performance deficit minus recognition deficit; mean over seeds [95 % "
-        "t interval]). 'difference' is the set's dissociation minus its control's; the last "
+        "Dissociations (performance deficit minus recognition deficit; "
+        + over_seeds(n_seeds, "95 % t interval")
+        + "). 'difference' is the set's dissociation minus its control's; the last "
         "row compares the canonical with the mirror class at equal size:",
         report.table("probe_lesions_dissociation", dissociations),
-        dissociation_text(effects, values),
+        dissociation_text(effects, values, deficits),
         report.figure(
             "probe_lesions_fields",
             plot_field_lesions(field_deficits),
-            "Receptive-field lesions: errors per 1000 steps of each teacher's action (columns) "
-            "after lesioning one motor unit's field (rows), minus intact; mean over seeds",
+            "Receptive-field lesions: the change in Table 1 errors per 1000 steps of each "
+            "teacher's action (columns) after lesioning the HM units of one motor unit's "
+            "receptive field (rows), lesioned minus intact (red: more errors, blue: fewer; "
+            + ("one seed" if n_seeds < 2 else f"mean over {n_seeds} seeds")
+            + ", the intervals are in the table below)",
         ),
         "Receptive-field lesions (change in errors per 1000 steps of each teacher's action, "
-        "mean over seeds [95 % t interval]; every seed's table: "
-        "`tables/probe_lesions_fields_per_seed.csv`):",
+        + over_seeds(n_seeds, "95 % t interval")
+        + (
+            "; every seed's table: `tables/probe_lesions_fields_per_seed.csv`"
+            if n_seeds > 1
+            else ""
+        )
+        + "):",
         report.table("probe_lesions_fields", fields_wide),
         field_text(field_deficits, values),
         "Per seed, the mean of the diagonal, of the off-diagonal cells and their difference "
@@ -319,33 +338,53 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         report.figure(
             "probe_lesions_classes",
             plot_class_lesions(classes[classes["kind"] != "matched"], chance=chance),
-            "Set lesions against size-matched random lesions, raw scores (mean over seeds, "
-            "95 % t interval); dashed: intact, dotted: chance",
+            "Set lesions against size-matched random lesions, raw scores: Table 1 errors "
+            "per 1000 steps (left) and recognition accuracy (right) after lesioning every "
+            "unit of each set (dark) or as many random HM units (light; random draws "
+            "averaged per seed first) ("
+            + interval_note(
+                n_seeds,
+                "mean over seeds; error bars: 95 % interval over seeds on the logit scale of "
+                "the score's range, [0, 1000] and [0, 1], as in the table",
+            )
+            + "); dashed blue: the intact network; dotted black: chance, the score of a "
+            "network answering one constant action and word",
         ),
-        "Raw scores of the set lesions (mean over seeds [95 % interval, on the logit scale: "
-        "errors per 1000 steps and accuracies are rates]):",
+        "Raw scores of the set lesions ("
+        + over_seeds(
+            n_seeds,
+            "95 % interval, on the logit scale: errors per 1000 steps and accuracies are rates",
+        )
+        + "):",
         report.table("probe_lesions_classes", classes_wide),
         report.figure(
             "probe_lesions_curves",
             plot_ablation_curves(curves, chance=chance),
-            "Ablation curves: Table 1 errors per 1000 steps and recognition accuracy "
-            "against the fraction of HM units ablated; grey band: random orders (range "
-            "over orders and seeds), lines: targeted orders (mean over seeds), dashed: "
-            "chance",
+            "Ablation curves: Table 1 errors per 1000 steps (left) and recognition accuracy "
+            "(right) against the fraction of HM units ablated, in random orders (grey band: "
+            "the range over the orders and seeds; grey line: their mean) and in targeted "
+            "orders ("
+            + ("one seed" if n_seeds < 2 else f"mean over {n_seeds} seeds")
+            + "): the largest output-potent weight onto the motor units first, the largest "
+            "mean execution activity above rest first, the most action-selective first, "
+            "the canonical or the mirror class first (then the rest in random order); "
+            "dashed black: chance, the score of a network answering one constant action "
+            "and word",
         ),
-        "Mean height of each ablation curve over the fractions (mean over seeds [95 % t "
-        "interval]):",
+        "Mean height of each ablation curve over the fractions ("
+        + over_seeds(n_seeds, "95 % t interval")
+        + "):",
         report.table("probe_lesions_auc", auc_table(auc)),
     ]
     if len(paths) and "path" in paths.columns:
         parts += [
             "The motor-field and canonical lesions restricted to one path of performance "
-            "(mean over seeds [95 % t interval]):",
+            f"({over_seeds(n_seeds, '95 % t interval')}):",
             report.table("probe_lesions_paths", path_table(paths)),
         ]
     intact = overall(classes[(classes["kind"] == "intact") & (classes["test"] == "performance")])
     text = curves_text(curves, chance, auc)
-    paths_text = path_sentence(paths, float(intact["value"].mean()))
+    paths_text = path_sentence(paths, intact.groupby("seed")["value"].mean())
     parts.append(" ".join(t for t in (text, paths_text) if t))
     report.section(NAME, TITLE, "\n\n".join(p for p in parts if p))
     return {

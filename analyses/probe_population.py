@@ -26,7 +26,7 @@ from mirror_analysis.plots.population import plot_alignment, plot_decoding, plot
 from mirror_analysis.probing.population.decoding import cross_decoding
 from mirror_analysis.probing.population.rsa import condition_rdms, rdm_similarity
 from mirror_analysis.probing.population.subspaces import subspace_alignment
-from mirror_analysis.stats.claims import format_interval
+from mirror_analysis.stats.claims import format_estimate, format_interval, interval
 
 from . import registry
 from .entry import entry_points
@@ -34,6 +34,7 @@ from .probing import cached, probe_config, recording
 from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
+from .wording import caveat, compared, over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 30)
@@ -41,7 +42,7 @@ SECTION = ("probing", 30)
 NAME = "probe_population"
 TITLE = "Population analyses: decoding, representational similarity, subspaces"
 AREAS = ("HM", "SOM")
-#: Settings where the issue is silent (docs/probe_population.md).
+#: Settings the paper leaves open (docs/probe_population.md).
 N_SPLITS = 5
 N_COMPONENTS_DECODING = 50
 N_COMPONENTS_ALIGNMENT = 10
@@ -205,7 +206,45 @@ def _accuracy(dec: pd.DataFrame, target: str, train: str, test: str, area: str =
     return float(row["accuracy"].iloc[0]) if len(row) else float("nan")
 
 
-def interpretation(dec: pd.DataFrame, rsa: pd.DataFrame, alignment: pd.DataFrame) -> str:
+def _transfer_gap(decoding: pd.DataFrame, target: str) -> str:
+    """Execution-trained HM decoding of ``target``: transfer to observation minus transfer
+    to vision alone, per seed, in percentage points, and how far the seeds carry it."""
+    d = decoding[
+        (decoding["area"] == "HM")
+        & (decoding["target"] == target)
+        & (decoding["train_condition"] == "execution")
+    ]
+    acc = d.groupby(["seed", "test_condition"])["accuracy"].mean().unstack()
+    if not {"observation", "vision_only"} <= set(acc.columns):
+        return ""
+    x = 100 * (acc["observation"] - acc["vision_only"]).dropna().to_numpy(float)
+    mean, low, high = interval(x)
+    text = f"; observation minus vision alone {format_estimate(mean, low, high, '+.0f')}"
+    if x.size > 1:
+        text += " percentage points, the mean [95 % interval] of the per-seed differences"
+    else:
+        text += " percentage points"
+    return (
+        text
+        + ": "
+        + compared(
+            x.size,
+            mean,
+            low,
+            high,
+            "the transfer to observation, which has the teacher's motor input, exceeds that "
+            "to vision alone",
+            "the transfer to vision alone exceeds that to observation",
+        )
+    )
+
+
+def interpretation(
+    dec: pd.DataFrame, rsa: pd.DataFrame, alignment: pd.DataFrame, decoding: pd.DataFrame
+) -> str:
+    """The section's reading of its numbers, as far as the seeds carry it (``decoding``: the
+    per-seed decoding frame)."""
+    n = int(decoding["seed"].nunique())
     lines = []
     for target in ("behaviour", "action"):
         within = _accuracy(dec, target, "execution", "execution")
@@ -216,8 +255,10 @@ def interpretation(dec: pd.DataFrame, rsa: pd.DataFrame, alignment: pd.DataFrame
         lines.append(
             f"{article} {target} decoder trained on HM execution activity reaches {within:.0%} "
             f"within execution and transfers to observation at {e2o:.0%} (observation to "
-            f"execution {o2e:.0%}) but to vision alone only at {e2v:.0%}"
-            + (", so the shared code needs the teacher's motor input." if e2o - e2v > 0.2 else ".")
+            f"execution {o2e:.0%}) and to vision alone at {e2v:.0%} ("
+            + ("this seed" if n < 2 else f"means over {n} seeds")
+            + _transfer_gap(decoding, target)
+            + ")."
         )
     r = rsa[(rsa["condition_a"] == CLAIM_PAIR[0]) & (rsa["condition_b"] == CLAIM_PAIR[1])]
     parts = []
@@ -234,9 +275,9 @@ def interpretation(dec: pd.DataFrame, rsa: pd.DataFrame, alignment: pd.DataFrame
         )
     if parts:
         lines.append(
-            "Both conditions present the same visual states, so their RDMs share the vision "
-            "code's geometry. Execution against observation (mean over seeds [95 % "
-            "interval]): "
+            "Both conditions present the same visual states, so their RDMs can share the "
+            "vision code's geometry, which the partial correlation removes. Execution against "
+            f"observation ({over_seeds(n)}): "
             + "; ".join(parts)
             + ". The partial correlations (rsa_hm, rsa_som) and the raw rho minus its null "
             "(rsa_hm_raw) are tested in the claims table."
@@ -253,18 +294,20 @@ def interpretation(dec: pd.DataFrame, rsa: pd.DataFrame, alignment: pd.DataFrame
             if ("vision_only", "execution") in al.index
             else None
         )
+        k = N_COMPONENTS_ALIGNMENT
         text = (
-            f"Observation activity keeps {o['alignment']:.0%} of its top-k variance in "
-            f"execution's HM subspace (random subspaces: 95th percentile {o['null_q95']:.0%}; "
-            f"split-half ceiling {o['within']:.0%})"
+            f"Execution's top-{k} HM subspace captures {o['alignment']:.0%} of the observation "
+            f"activity's variance that its own top-{k} subspace captures (the alignment index; "
+            f"random subspaces: 95th percentile {o['null_q95']:.0%}; split-half ceiling "
+            f"{o['within']:.0%})"
         )
         if v is not None:
             text += (
-                f", vision-only activity {v['alignment']:.0%} (random 95th percentile "
+                f", {v['alignment']:.0%} of the vision-only activity's (random 95th percentile "
                 f"{v['null_q95']:.0%})"
             )
-        lines.append(text + ".")
-    return " ".join(lines)
+        lines.append(text + (" (this seed)." if n < 2 else f" (means over {n} seeds)."))
+    return " ".join([*lines, caveat(n)]).strip()
 
 
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
@@ -292,31 +335,60 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "probe_population_decoding_hm",
                 plot_decoding(decoding, area="HM"),
-                "HM area: decoding accuracy by training and test condition (mean over seeds, "
-                "seeds as dots); black tick: permutation chance, dotted: its 95th percentile",
+                "HM area: accuracy of decoding the behaviour (left) and the action (right) "
+                "from the population's activation, a decoder (PCA, then shrinkage LDA) "
+                "trained on one condition (colours) and tested on the held-out episodes of "
+                "each condition (groups; cross-validated over whole episodes). Bars: "
+                + (
+                    "the seed's accuracy"
+                    if decoding["seed"].nunique() < 2
+                    else f"mean over {decoding['seed'].nunique()} seeds, dots: the seeds"
+                )
+                + "; black tick: chance, the mean accuracy against permuted labels; dotted "
+                "grey tick: its 95th percentile",
             ),
             report.figure(
                 "probe_population_decoding_som",
                 plot_decoding(decoding, area="SOM"),
-                "SOM area (-distance): decoding accuracy by training and test condition",
+                "SOM area: the same decoding from the SOM's graded activation -distance "
+                "(the negative distance of each unit's weights to its input); bars, dots and "
+                "ticks as in the figure above",
             ),
             report.table("probe_population_decoding", dec),
             report.figure(
                 "probe_population_rdms_hm",
                 plot_rdms(rdms, area="HM"),
-                "HM area: RDMs (1 - Pearson r) of the (behaviour, action) cells, mean over "
-                "seeds; last panel: the RDM of the vision code of the execution cells, which "
+                "HM area: representational dissimilarity matrices of the (behaviour, action) "
+                "cells (behaviour/action, e.g. go/forward), one per condition: the "
+                "dissimilarity 1 - Pearson r between two cells' mean population activations "
+                "(0 identical, 1 uncorrelated, 2 anticorrelated; "
+                + (
+                    "one seed"
+                    if rdms["seed"].nunique() < 2
+                    else f"mean over {rdms['seed'].nunique()} seeds"
+                )
+                + "). Last panel: the RDM of the vision code of the execution cells, which "
                 "the partial RSA controls for",
             ),
             report.table("probe_population_rsa", rsa_table),
             report.figure(
                 "probe_population_alignment_hm",
                 plot_alignment(alignment, area="HM"),
-                f"HM area: alignment index (k = {N_COMPONENTS_ALIGNMENT}) against random "
-                "subspaces from the data covariance (grey: 5-95 %) and the split-half ceiling",
+                f"HM area: alignment index (Elsayed et al. 2016, k = {N_COMPONENTS_ALIGNMENT}): "
+                "the share of one condition's variance that lies in another condition's top "
+                "k principal components, relative to the variance of its own top k (1: the "
+                "same subspace). Bars: "
+                + (
+                    "the seed's index"
+                    if alignment["seed"].nunique() < 2
+                    else f"mean over {alignment['seed'].nunique()} seeds, dots: the seeds"
+                )
+                + "; grey boxes: the 5-95 % range of random subspaces drawn from the data "
+                "covariance; dashed: the split-half ceiling (the condition's two halves of "
+                "episodes aligned with each other)",
             ),
             report.table("probe_population_alignment", align_table),
-            interpretation(dec, rsa, alignment),
+            interpretation(dec, rsa, alignment, decoding),
         ]
     )
     report.section(NAME, TITLE, body)

@@ -34,7 +34,7 @@ from mirror_analysis.probing.maps.bindings import (
 )
 from mirror_analysis.probing.maps.quality import som_quality, winner_stability
 from mirror_analysis.probing.maps.selectivity import unit_selectivity
-from mirror_analysis.stats.claims import format_interval
+from mirror_analysis.stats.claims import format_estimate, format_interval, interval
 
 from . import registry
 from .entry import entry_points
@@ -42,6 +42,7 @@ from .probing import cached, probe_config, recording
 from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
+from .wording import caveat, compared
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 20)
@@ -220,6 +221,17 @@ def _fraction(summary: pd.DataFrame, area: str, condition: str, label: str, col:
     return float(row[col].iloc[0]) if len(row) else float("nan")
 
 
+def _difference(per_seed: pd.Series, what: str, more: str, less: str) -> str:
+    """The per-seed difference ``what`` of two shares in percentage points (mean and
+    interval over seeds) and how far the seeds carry it (:func:`analyses.wording.compared`)."""
+    x = 100 * per_seed.dropna().to_numpy(float)
+    mean, low, high = interval(x)
+    points = format_estimate(mean, low, high, "+.0f") + " percentage points"
+    if x.size > 1:
+        points += ", the mean [95 % interval] of the per-seed differences"
+    return f"{what} {points}: {compared(x.size, mean, low, high, more, less)}"
+
+
 def interpretation(
     summary: pd.DataFrame,
     agreement: pd.DataFrame,
@@ -227,7 +239,11 @@ def interpretation(
     topography: pd.DataFrame,
     stability: pd.DataFrame,
     values: pd.DataFrame,
+    units: pd.DataFrame,
 ) -> str:
+    """The section's reading of its numbers, as far as the seeds carry it (``agreement``:
+    :func:`preference_agreement` per seed)."""
+    n = int(units["seed"].nunique())
     hm = {
         c: _fraction(summary, "HM", c, "behaviour", "selective")
         for c in ("observation", "vision_only", "execution")
@@ -236,25 +252,43 @@ def interpretation(
         c: _fraction(summary, "HM", c, "action", "selective")
         for c in ("observation", "vision_only", "execution")
     }
+    hm_units = units[(units["area"] == "HM") & (units["label"] == "action")]
+    selective = (
+        hm_units.assign(
+            selective=(hm_units["q_value"] < ALPHA) & (hm_units["eta_squared"] >= LARGE_ETA)
+        )
+        .groupby(["seed", "condition"])["selective"]
+        .mean()
+        .unstack()
+    )
+    cost = _difference(
+        selective["observation"] - selective["vision_only"],
+        "observation minus vision alone",
+        "fewer units are action-selective without the teacher's motor input",
+        "more units are action-selective without the teacher's motor input",
+    )
     lines = [
         f"On the HM sheet {hm['execution']:.0%} of the units are strongly behaviour-selective "
         f"in execution, {hm['observation']:.0%} in observation and {hm['vision_only']:.0%} "
-        f"with vision alone (q < {ALPHA}, eta-squared >= {LARGE_ETA}); for the motor unit the "
+        f"with vision alone (q < {ALPHA}, eta-squared >= {LARGE_ETA}; "
+        f"{'this seed' if n < 2 else f'means over {n} seeds'}); for the motor unit the "
         f"fractions are {act['execution']:.0%}, {act['observation']:.0%} and "
-        f"{act['vision_only']:.0%}"
-        + (
-            ", so removing the teacher's motor input costs most of the action selectivity."
-            if act["vision_only"] < act["observation"] - 0.2
-            else "."
-        )
+        f"{act['vision_only']:.0%} ({cost})."
     ]
-    ag = agreement.groupby("label")[["agreement", "chance"]].mean()
-    if "behaviour" in ag.index:
-        a, ch = ag.loc["behaviour", "agreement"], ag.loc["behaviour", "chance"]
+    if not agreement.empty and (agreement["label"] == "behaviour").any():
+        rows = agreement[agreement["label"] == "behaviour"]
+        by_seed = rows.set_index("seed")
+        excess = _difference(
+            by_seed["agreement"] - by_seed["chance"],
+            "agreement minus chance",
+            "the preferences agree more often than chance"
+            + (", a mirror-like congruence" if n > 1 else ""),
+            "the preferences agree less often than chance",
+        )
         lines.append(
             f"Units selective in both observation and execution prefer the same behaviour in "
-            f"{a:.0%} of cases (chance from the marginals {ch:.0%})"
-            + (", a mirror-like congruence." if a > ch + 0.2 else ".")
+            f"{rows['agreement'].mean():.0%} of cases (chance from the marginals "
+            f"{rows['chance'].mean():.0%}; {excess})."
         )
     pur = purity.groupby("condition")[["observed", "null_mean"]].mean()
     top = (
@@ -263,27 +297,45 @@ def interpretation(
         .mean()
     )
     lines.append(
-        f"SOM units' wins are {pur.loc['execution', 'observed']:.2f} pure in behaviour in "
-        f"execution (episode-shuffle null {pur.loc['execution', 'null_mean']:.2f}; excess "
+        "The share of a SOM unit's wins that fall in its most frequent behaviour, averaged "
+        f"over the units that win, is {pur.loc['execution', 'observed']:.2f} in execution "
+        f"(episode-shuffle null mean {pur.loc['execution', 'null_mean']:.2f}; excess "
         f"{_effect(values, 'som_bindings')}) and {pur.loc['observation', 'observed']:.2f} in "
-        f"observation without any language (null {pur.loc['observation', 'null_mean']:.2f}; "
-        f"excess {_effect(values, 'som_bindings_observation')}). Neighbouring SOM units share "
+        f"observation without any language (null mean "
+        f"{pur.loc['observation', 'null_mean']:.2f}; excess "
+        f"{_effect(values, 'som_bindings_observation')}). Neighbouring SOM units share "
         f"their produced action in {top.loc['execution', 'observed']:.0%} of neighbour pairs "
-        f"against {top.loc['execution', 'null_mean']:.0%} under the within-behaviour shuffle "
-        f"(excess {_effect(values, 'som_topography')}). Excesses are the mean over seeds "
-        "[95 % interval] of each seed's statistic minus its null mean; they are tested over "
-        "seeds in the claims table."
+        f"against {top.loc['execution', 'null_mean']:.0%} on average under the "
+        f"within-behaviour shuffle (excess {_effect(values, 'som_topography')}). "
+        + (
+            "Excesses are this seed's statistic minus its null mean"
+            if n < 2
+            else f"Excesses are the mean over {n} seeds [95 % interval] of each seed's "
+            "statistic minus its null mean"
+        )
+        + "; they are tested over seeds in the claims table."
     )
     st = stability[stability["measure"].isin(["same_winner", "same_action"])]
-    st = st.groupby(["behaviour", "measure"])["value"].mean().unstack()
-    worst = st["same_action"].drop("all", errors="ignore").idxmin()
-    lines.append(
+    per_seed = st.pivot_table(index=["seed", "behaviour"], columns="measure", values="value")
+    st = per_seed.groupby("behaviour").mean()
+    same = st["same_action"].drop("all", errors="ignore").sort_values()
+    text = (
         f"Without the instruction the SOM winner stays the same in "
         f"{st.loc['all', 'same_winner']:.0%} of execution steps and the action in "
-        f"{st.loc['all', 'same_action']:.0%}; {worst!r} depends most on the word (same action "
-        f"in {st.loc[worst, 'same_action']:.0%})."
+        f"{st.loc['all', 'same_action']:.0%} ({'this seed' if n < 2 else f'means over {n} seeds'}"
+        f"); {same.index[0]!r} keeps its action least often ({same.iloc[0]:.0%})"
     )
-    return " ".join(lines)
+    if len(same) > 1:
+        actions = per_seed["same_action"].unstack("behaviour")
+        first, second = same.index[0], same.index[1]
+        text += "; " + _difference(
+            actions[second] - actions[first],
+            f"{second!r} minus {first!r}",
+            f"{first!r} depends most on the word",
+            f"{second!r} depends more on the word",
+        )
+    lines.append(text + ".")
+    return " ".join([*lines, caveat(n)]).strip()
 
 
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
@@ -345,45 +397,56 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "probe_selectivity_hm_behaviour",
                 plot_preference_map(hm, label="behaviour", seed=first),
-                f"HM sheet (F5), seed {first}: preferred behaviour per unit (colour), "
-                "preference index (opacity)",
+                f"HM sheet (F5), seed {first}, one panel per condition: each unit's preferred "
+                "behaviour (colour: the largest mean response over the episodes) and its "
+                "preference index (opacity: (R_pref - mean R_other) / (R_pref + mean "
+                "R_other), R a behaviour's mean response above the null input; 0 equal "
+                "responses, 1 a response to one behaviour only; key at the right)",
             ),
             report.figure(
                 "probe_selectivity_hm_action",
                 plot_preference_map(hm, label="action", seed=first),
-                f"HM sheet (F5), seed {first}: preferred motor unit (teacher's action in "
-                "observation, produced action in execution), preference index (opacity)",
+                f"HM sheet (F5), seed {first}: each unit's preferred action (colour; the "
+                "teacher's action in observation and vision only, the produced action in "
+                "execution) and its preference index (opacity, defined as in the figure "
+                "above, over the episode x action means)",
             ),
             report.figure(
                 "probe_selectivity_hm_eta",
                 plot_eta_map(hm, label="behaviour", seed=first),
-                f"HM sheet, seed {first}: eta-squared of behaviour (one-way ANOVA over the "
-                "episodes' mean responses)",
+                f"HM sheet, seed {first}: eta squared of behaviour, the share of the "
+                "variance of each unit's episode-mean responses that lies between the three "
+                "behaviours (one-way ANOVA; 0 none, 1 all); grey: undefined (no variance)",
             ),
             report.table("probe_selectivity_summary", summary),
             report.table("probe_selectivity_agreement", agreement),
             report.figure(
                 "probe_selectivity_som_behaviour",
                 plot_preference_map(som_first, label="behaviour", seed=first),
-                f"SOM sheet (F6), seed {first}: the usual labelling by winner hits, preferred "
-                "behaviour (colour) and its index (opacity); white units never win",
+                f"SOM sheet (F6), seed {first}: the usual labelling by winner hits, each "
+                "unit's preferred behaviour (colour: the behaviour it wins most for) and its "
+                "index (opacity: (n_pref - mean n_other) / (n_pref + mean n_other), n the "
+                "wins per behaviour); white units never win",
             ),
             report.figure(
                 "probe_selectivity_som_action",
                 plot_preference_map(som_first, label="action", seed=first),
-                f"SOM sheet (F6), seed {first}: preferred action by winner hits",
+                f"SOM sheet (F6), seed {first}: preferred action by winner hits (colour: the "
+                "action at the steps it wins most; opacity: its index, as in the figure "
+                "above); white units never win",
             ),
             report.figure(
                 "probe_selectivity_som_eta",
                 plot_eta_map(sm, label="behaviour", seed=first),
-                f"SOM sheet, seed {first}: eta-squared of behaviour on the graded activation "
-                "-distance",
+                f"SOM sheet, seed {first}: eta squared of behaviour (as for the HM sheet) on "
+                "the graded activation -distance (the negative distance of a unit's weights "
+                "to the input); grey: undefined",
             ),
             report.table("probe_selectivity_som", som_table),
             report.table("probe_selectivity_quality", quality_table),
             report.table("probe_selectivity_stability", stability_table),
             report.table("probe_selectivity_tests", tests),
-            interpretation(summary, agreement, purity, topography, stability, values),
+            interpretation(summary, agreement_seeds, purity, topography, stability, values, units),
         ]
     )
     report.section(NAME, TITLE, body)

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis.model.encoding import encode_vision
+from mirror_analysis.plots.intervals import interval_note
 from mirror_analysis.plots.stimulation import plot_direct_vs_loop, plot_dose_response
 from mirror_analysis.probing.stimulation import (
     Context,
@@ -50,6 +51,7 @@ from .stimulation_tables import (
 )
 from .subjects import Subject
 from .table1 import summarise_over_seeds
+from .wording import of_seeds, over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 40)
@@ -318,31 +320,58 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "probe_stimulation_dose_response",
                 fig_curves,
-                "Evoked-action rate against injected current (mean and sd over seeds) per unit "
-                "set, site and context; dotted lines: median threshold where reached",
+                "Evoked-action rate against the current injected into each stimulated HM "
+                "unit's net input (before f, the HM units' transfer function): among the "
+                "states whose unstimulated action is not the one the set drives most, the "
+                "share whose action becomes it. Columns: the site (both performance steps, "
+                "step 1 only, step 2 only); rows: the context (the resting network with zero "
+                "vision and language; the trial states with their instructions). Lines: "
+                "unit sets ("
+                + interval_note(
+                    curves["seed"].nunique(),
+                    "mean over seeds; bands: 95 % interval over seeds on the logit scale of [0, 1]",
+                )
+                + "); sets of the same units are one line with both names. Dotted vertical "
+                "lines: the median, over the seeds that reach it, of the current at which a "
+                "logistic fit to the seed's curve reaches a rate of 0.5 (no line: no seed "
+                "reaches it).",
             ),
             report.figure(
                 "probe_stimulation_action_change",
                 fig_change,
-                "Action-change rate against injected current (mean and sd over seeds) per unit "
-                "set, site and context",
+                "Action-change rate against the injected current (before f, the HM units' "
+                "transfer function): the share of states whose action differs from the "
+                "unstimulated one, whatever it becomes. Panels and lines as in the figure "
+                "above ("
+                + interval_note(curves["seed"].nunique(), "bands: 95 % interval over seeds")
+                + ").",
             ),
-            "At the top current and at the clamp to the observed maximum (mean over seeds "
-            "[95 % interval, bounded to [0, 1]]):",
+            "At the top current and at the clamp to the observed maximum ("
+            + over_seeds(curves["seed"].nunique(), "95 % interval, bounded to [0, 1]")
+            + "):",
             report.table("probe_stimulation_top_dose", wide),
             report.table("probe_stimulation_thresholds", status),
             report.figure(
                 "probe_stimulation_direct_vs_loop",
                 fig_dvl,
-                "Motor change per unit of current at the top dose: the direct path (step 2 "
-                "only), the loop (step 1 only), the tonic stimulation (both steps) and the "
-                "direct path's share of it",
+                f"Motor change per unit of current at the top current ({top:g}), trial "
+                "states: the mean over states of the largest absolute change of a motor "
+                "unit's activation, divided by the current, per unit set (x) and path "
+                "(colours): current at step 2 only (the direct path to the motor units), at "
+                "step 1 only (the loop through the SOM winner), at both steps (tonic), and "
+                "the direct path's share of the tonic change ("
+                + interval_note(
+                    curves["seed"].nunique(),
+                    "bars: mean over seeds; error bars: 95 % Student-t interval over seeds, "
+                    "as in the table",
+                )
+                + "); sets of the same units are drawn once with both names.",
             ),
             report.table("probe_stimulation_direct_vs_loop", dvl_table),
             f"The resting network (zero vision and language) still has a SOM winner, whose "
             f"HM weights drive the motor units; its largest motor activation reaches the "
             f"action criterion (the {CRITERION_QUANTILE:.0%} quantile of normal performance) "
-            f"in {acts} of {len(rest)} seeds.",
+            f"in {of_seeds(acts, len(rest))}.",
             interpretation(means, values, thresholds),
         ]
     )

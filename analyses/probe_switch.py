@@ -24,6 +24,7 @@ import pandas as pd
 
 from mirror_analysis.model.encoding import WORDS, encode_vision
 from mirror_analysis.model.perturb import Perturbed
+from mirror_analysis.plots.intervals import interval_note
 from mirror_analysis.plots.stimulation import (
     plot_closed_loop_paths,
     plot_survey_maps,
@@ -51,6 +52,7 @@ from .report import Report
 from .stimulation_tables import RATE, effect
 from .subjects import Subject
 from .table1 import summarise_over_seeds
+from .wording import over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 50)
@@ -350,12 +352,13 @@ def interpretation(means: pd.DataFrame, survey: pd.DataFrame, episodes: pd.DataF
         return effect(at.loc[at["stimulated"] == stimulated, "target_rate"])
 
     first = (
-        f"Exciting the '{word}' SOM units by {top:g} switch margins during '{trials}' "
-        f"switches the action to the '{word}' instruction's in {rate('SOM word units')} of the "
-        f"states where the two instructions disagree, and exciting the SOM units that "
-        f"'{word}' recruits there in {rate('SOM recruited units')} (random SOM units: "
-        f"{rate('SOM random units')}). Current ({top:g}) into as many '{word}'-preferring HM "
-        f"units switches {rate('HM word units @ HM.r1')} at step 1, "
+        f"Rates: {over_seeds(means['seed'].nunique())}. Exciting the '{word}' SOM units by "
+        f"{top:g} switch margins during '{trials}' switches the action to the '{word}' "
+        f"instruction's in {rate('SOM word units')} of the states where the two instructions "
+        f"disagree, and exciting the SOM units that '{word}' recruits there in "
+        f"{rate('SOM recruited units')} (random SOM units: {rate('SOM random units')}). "
+        f"Current ({top:g}) into as many '{word}'-preferring HM units switches "
+        f"{rate('HM word units @ HM.r1')} of those states at step 1, "
         f"{rate('HM word units @ HM.r2')} at step 2 and {rate('HM word units @ HM.both')} at "
         "both steps."
     )
@@ -366,10 +369,10 @@ def interpretation(means: pd.DataFrame, survey: pd.DataFrame, episodes: pd.DataF
         return effect(frac.get(site, pd.Series(dtype=float)))
 
     second = (
-        f"In the resting network at the top dose, single SOM units change the action in "
-        f"{single('SOM.distance')} of the cases, single HM units receiving current in "
-        f"{single('HM.r2')} (step 2), {single('HM.r1')} (step 1) and {single('HM.both')} "
-        "(both steps); the F6 claims are tested in the claims table."
+        f"In the resting network at the top dose, {single('SOM.distance')} of the SOM units "
+        f"change the action when excited alone, and {single('HM.r2')} of the HM units "
+        f"receiving current alone (step 2), {single('HM.r1')} (step 1) and "
+        f"{single('HM.both')} (both steps); the F6 claims are tested in the claims table."
     )
     ep = episodes[episodes["behaviour"] == trials]
     per_seed = (
@@ -383,8 +386,9 @@ def interpretation(means: pd.DataFrame, survey: pd.DataFrame, episodes: pd.DataF
 
     third = (
         f"In the arena, '{trials}' episodes end at '{word}''s end condition in "
-        f"{ends(True, 'go')} with stimulation against {ends(False, 'go')} without, and dock "
-        f"in {ends(True, 'docked')} against {ends(False, 'docked')}."
+        f"{ends(True, 'go')} with stimulation against {ends(False, 'go')} without (the "
+        "difference is tested in the claims table as f6_switch_closed_loop), and dock in "
+        f"{ends(True, 'docked')} against {ends(False, 'docked')}."
     )
     return " ".join([first, second, third])
 
@@ -432,23 +436,44 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 "probe_switch_curves",
                 fig_switch,
-                "Switch rate against dose per pair of trial behaviour and stimulated word "
-                "(mean and sd over seeds)",
+                "Switch rate against dose, one panel per pair of trial behaviour and "
+                "stimulated word: among the trial states whose two instructions (the trial's "
+                "behaviour and the stimulated word) give different actions, the share whose "
+                "action becomes the stimulated word's. SOM sets: the word's units (they win "
+                "in its execution trials and in no other's), the units the word recruits in "
+                "these trials (they win there with the word's instruction, never with the "
+                "trial's) and size-matched random SOM units, dosed in switch margins (their "
+                "distances lowered; see the text above). HM sets: as many HM units most "
+                "active in the word's trials, dosed as current into their net input at step "
+                "1, step 2 or both ("
+                + interval_note(
+                    curves["seed"].nunique(),
+                    "lines: mean over seeds; bands: 95 % interval over seeds on the logit "
+                    "scale of [0, 1]",
+                )
+                + ")",
             ),
             report.table("probe_switch_top_dose", table),
             report.figure(
                 "probe_switch_survey",
                 fig_survey,
-                f"Single-unit stimulation of the resting network (seed {first_seed}): the "
-                "smallest dose at which each unit alone changes the action (HM: current at "
-                "step 2 and at both steps; SOM: switch margins)",
+                f"Single-unit stimulation of the resting network (zero vision and language; "
+                f"seed {first_seed}): on each sheet, the smallest dose at which the unit "
+                "stimulated alone changes the action (colour; HM: current into its net input "
+                "at step 2 only and at both steps; SOM: its distance lowered by that many "
+                "switch margins); white: no change up to the largest dose.",
             ),
             report.table("probe_switch_survey", survey_table),
             report.figure(
                 "probe_switch_closed_loop",
                 fig_paths,
-                f"Closed-loop trajectories (seed {first_seed}) with and without the "
-                f"'{PRIMARY[1]}' SOM units stimulated",
+                f"Closed-loop trajectories in the PyBullet arena (seed {first_seed}): 'pick' "
+                "and 'go' episodes (columns) from the same starts without (top) and with "
+                f"(bottom) the '{PRIMARY[1]}' SOM units excited by the top dose throughout; "
+                "each start has its own colour in both rows (dot: start; open square: end). "
+                "An episode ends when the robot docks, at 'go''s end condition or at the "
+                "time limit. Axes as in the arena figures: x, the distance from the front "
+                "wall (top), downward; y across; 1 unit = 3 cm.",
             ),
             report.table("probe_switch_closed_loop", outcome_table),
             interpretation(means, survey, episodes),

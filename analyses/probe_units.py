@@ -1,7 +1,7 @@
 """F5 units like recorded neurons: mirror, canonical, purely motor and visual HM units.
 
 Each HM unit of each seed is tested as a physiologist tests a recorded neuron, in its
-effective condition (DESIGN.md section 8): per behaviour x action cell, with the episodes
+effective condition (docs/probe_units.md, section 2): per behaviour x action cell, with the episodes
 of the behaviour as trials, in execution (performance step 2), execution without vision
 (the instruction alone), scene presentation (vision only against the null input), the
 action-specific observation increment (the paper's recognition minus vision only) and the
@@ -28,7 +28,7 @@ from mirror_analysis.plots.units import (
     plot_overlap,
 )
 from mirror_analysis.probing import units as C
-from mirror_analysis.stats.claims import interval
+from mirror_analysis.stats.claims import format_interval, interval
 from mirror_analysis.stats.summary import odds_ratio
 
 from .entry import entry_points
@@ -36,6 +36,7 @@ from .probing import probe_config, recording, unit_cells, unit_classes
 from .registry import section_values
 from .report import Report
 from .subjects import Subject
+from .wording import means, of_seeds, over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 10)
@@ -179,12 +180,7 @@ def claim_values(
 
 # -- section ----------------------------------------------------------------------------------
 def _ci(values: np.ndarray, bounds: tuple[float, float] | None = None, fmt: str = ".3f") -> str:
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return "undefined"
-    m, lo, hi = interval(v, bounds)
-    return f"{m:{fmt}}" + ("" if np.isnan(lo) else f" ({lo:{fmt}}-{hi:{fmt}})")
+    return format_interval(values, bounds, fmt)
 
 
 def proportion_table(props: pd.DataFrame) -> pd.DataFrame:
@@ -262,16 +258,18 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
     old_mirror = props[(props["definition"] == "previous") & (props["cls"] == "mirror")]
     canon = props[(props["definition"] == "field") & (props["cls"] == "canonical")]
     rate = (0.0, 1.0)
+    which = "this seed's" if n_seeds < 2 else "the mean"
     text1 = (
-        f"Under the field's definitions, {_ci(mirror['fraction_modulated'], rate)} of the "
-        f"modulated HM units are mirror units and {_ci(mirror['fraction'], rate)} of all "
-        f"units (mean over {n_seeds} seed(s), logit-scale 95 % intervals); canonical units "
-        f"are {_ci(canon['fraction_modulated'], rate)} of the modulated units. The previous "
-        f"pooled definitions gave a mirror share of {_ci(old_mirror['fraction_modulated'], rate)} "
-        "of the modulated units. The claim that most units are mirror units is tested over "
-        "seeds in the claims table. Across the min-effect sweep "
-        f"({min(THRESHOLDS):g} to {max(THRESHOLDS):g}) the mirror share of the modulated "
-        f"units ranges from {sweep_mirror.min():.2f} to {sweep_mirror.max():.2f}."
+        f"Under the field's definitions mirror units make up "
+        f"{_ci(mirror['fraction_modulated'], rate)} of the modulated HM units and "
+        f"{_ci(mirror['fraction'], rate)} of all units, canonical units "
+        f"{_ci(canon['fraction_modulated'], rate)} of the modulated units; under the previous "
+        f"pooled definitions mirror units make up {_ci(old_mirror['fraction_modulated'], rate)} "
+        f"of the modulated units ({over_seeds(n_seeds, '95 % interval, logit scale')}). "
+        "Whether most units are mirror units is tested over seeds in the claims table. Across "
+        f"the min-effect sweep ({min(THRESHOLDS):g} to {max(THRESHOLDS):g}) {which} share "
+        f"of mirror units among the modulated units ranges from {sweep_mirror.min():.2f} to "
+        f"{sweep_mirror.max():.2f}."
     )
     loc_all = loc[(loc["action"] == "all") & (loc["rf_level"] == RF_LEVEL)]
     log_or = np.log(
@@ -281,10 +279,11 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
         f"The recognition-performance difference |r(observation) - r1(execution)| puts "
         f"{_ci(loc_all['share'], rate)} of its mass inside the active motor unit's field, "
         f"which holds {100 * loc_all['expected'].mean():.1f} % of the units (log2 "
-        f"enrichment {_ci(np.log2(loc_all['enrichment']), None, '.2f')}). Canonical units "
-        f"are enriched in the union of the motor fields with a log odds ratio of "
-        f"{_ci(log_or, None, '.2f')} (positive: enriched; the paper's canonical neurons are "
-        "the field units), tested over seeds in the claims table."
+        f"enrichment {_ci(np.log2(loc_all['enrichment']), None, '.2f')}). The log odds "
+        "ratio of a canonical unit, against the other units, lying in the union of the motor "
+        f"fields is {_ci(log_or, None, '.2f')} (positive: canonical units are enriched there, "
+        "as the paper's canonical neurons, the field units, would be; negative: depleted) "
+        f"({over_seeds(n_seeds)}); both are tested over seeds in the claims table."
     )
     strict = cong[(cong["by"] == "action") & (cong["category"] == "strictly")]
     mod_cols = [c for c in C.CONDITION_TESTS if f"{c}_modulated" in field.columns]
@@ -296,12 +295,15 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
         f"within {C.STATE_BINS} x {C.STATE_BINS} x {C.STATE_BINS} quantile bins of x, y, "
         "phi), since the teacher's action is a function of the state: "
         + ", ".join(
-            f"{states} states: {_ci(g['fraction'], rate)} strictly congruent over actions "
-            f"against {np.nanmean(g['null_mean'] / g['n_units'].where(g['n_units'] > 0)):.2f} "
-            f"in the null (above it in {int((g['p_greater'] < 0.05).sum())} of {len(g)} seeds)"
+            f"{states} states: {_ci(g['fraction'], rate)} of the mirror units strictly "
+            "congruent over actions against a null mean share of "
+            f"{np.nanmean(g['null_mean'] / g['n_units'].where(g['n_units'] > 0)):.2f} (above "
+            f"the null, p < 0.05, in {of_seeds(int((g['p_greater'] < 0.05).sum()), len(g))})"
             for states, g in strict.groupby("states", sort=False)
         )
-        + f". Of the units modulated in a condition, {suppressed:.0%} are suppressed there "
+        + f" ({over_seeds(n_seeds, '95 % interval, logit scale')}). Of the unit x condition "
+        f"pairs where a unit is modulated ({'this seed' if n_seeds < 2 else 'all seeds pooled'}"
+        f"), {suppressed:.0%} are suppressions "
         "(the best cell's median change below the reference; a rate cannot fall below f(0) = "
         "1/65 against the null input, so suppression shows mainly in the observation "
         "increment)."
@@ -313,24 +315,42 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
             report.figure(
                 "probe_units_map",
                 plot_class_map(classes),
-                "Unit classes on the HM sheet per seed, the field's definitions (top) and "
-                "the previous pooled ones (bottom); motor RFs outlined",
+                "Unit classes on the HM sheet, one panel per seed (at most 5): the field's "
+                "definitions, tested per behaviour x action cell (top), and the previous "
+                "definitions, one test per condition on all episodes pooled (bottom). Field's "
+                "classes: mirror (motor-related, with an observation increment), canonical "
+                "(motor-related, answering the scene without an observation increment), "
+                "purely_motor (motor-related, neither), visual (answering the scene or the "
+                "observed action, not motor-related), unmodulated (none). Previous classes: "
+                "modulated in both observation and execution (mirror), in one only "
+                "(execution_only, observation_only), or in neither. Outlines: each motor "
+                "unit's receptive field (level 0.5).",
             ),
             report.figure(
                 "probe_units_proportions",
                 plot_class_proportions(props),
-                "Class proportions of all units under both definitions (bars: mean over "
-                "seeds; dots: seeds)",
+                "Class proportions of all HM units under the field's definitions (dark) and "
+                "the previous pooled ones (light); a class missing from one definition has "
+                "no bar there ("
+                + (
+                    "one seed: bar and dot are its value"
+                    if n_seeds < 2
+                    else f"bars: mean over {n_seeds} seeds; dots: the seeds"
+                )
+                + ")",
             ),
             report.table("probe_units_proportions", table),
             text1,
-            "How units classed by the previous definitions are classed now (mean count "
-            "over seeds; rows: previous class, columns: field class):",
+            "How units classed by the previous definitions are classed now ("
+            + ("mean count over seeds" if n_seeds > 1 else "this seed's counts")
+            + "; rows: previous class, columns: field class):",
             report.table("probe_units_transitions", moved, digits=1),
-            "Modulated units and their effect sizes per behaviour x action cell (means over "
-            "seeds; effect: rank-biserial correlation of the episode-mean changes):",
+            "Modulated units and their effect sizes per behaviour x action cell ("
+            + means(n_seeds)
+            + "; effect: rank-biserial correlation of the episode-mean changes):",
             report.table("probe_units_cells", cell_table),
-            "Class fractions of all units over the min-effect sweep (field's definitions):",
+            f"Class fractions of all units over the min-effect sweep (field's definitions; "
+            f"{means(n_seeds)}):",
             report.table("probe_units_thresholds", sweep_table),
             report.table(
                 "probe_units_localisation",
@@ -345,16 +365,25 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, Any]:
             report.figure(
                 "probe_units_congruence",
                 plot_congruence(cong),
-                "Congruence of mirror units over actions and behaviours against the "
-                "state-matched null (diamonds: null mean and 95 % range)",
+                "Congruence of mirror units (Gallese et al. 1996) over actions (top) and "
+                "behaviours (bottom), in all states and in the ambiguous states where the "
+                "action is not a function of the robot's state (columns): the mirror units "
+                "whose effective labels in observation and execution are identical "
+                "(strictly), share a label (broadly) or are disjoint (non-congruent). Bars: "
+                + ("this seed's count" if n_seeds < 2 else f"mean count over {n_seeds} seeds")
+                + "; black diamonds with error bars: the mean and the 2.5-97.5 percentile "
+                "range of the state-matched null (observation labels permuted within bins of "
+                "the state)",
             ),
             report.table("probe_units_congruence", cong_table),
             text3,
             report.figure(
                 "probe_units_overlap",
                 plot_overlap(field),
-                "Overlap index (correlation over steps of observation r and execution r2) "
-                "per unit, by class",
+                "Overlap index of each HM unit: the Pearson correlation over steps of its "
+                "observation activation r and its execution (step 2) activation r2; stacked "
+                "histogram, coloured by the unit's class under the field's definitions"
+                + ("" if n_seeds < 2 else f", the units of all {n_seeds} seeds pooled"),
             ),
             report.table("probe_units_overlap", ov_table),
         ]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from mirror_analysis.plots.intervals import interval_note
 from mirror_analysis.plots.views import (
     plot_observation_execution,
     plot_raster,
@@ -34,13 +35,14 @@ from .probing import cached_together, recording, unit_classes
 from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
+from .wording import counted, means, over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("probing", 80)
 
 NAME = "probe_views"
 TITLE = "Time-resolved views: time courses, rasters, trajectories, tuning curves"
-#: Settings where the issue is silent (docs/probe_views.md).
+#: Settings the paper leaves open (docs/probe_views.md).
 CONDITIONS = ("observation", "execution")
 AREAS = ("HM", "SOM")
 LAGS = V.LAGS
@@ -250,12 +252,17 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     lines = [
         "Aligned to the onset of a behaviour, the mean HM activity of all units peaks "
         + "; ".join(
-            f"in {c} {int(r['peak_lag'])} step(s) after it ({r['peak']:.3f}; {r['at_event']:.3f}"
-            " at the onset)"
+            f"in {c} {counted(int(r['peak_lag']), 'step')} after it ({r['peak']:.3f}; "
+            f"{r['at_event']:.3f} at the onset)"
             for c, r in onset.iterrows()
         )
-        + f" (mean over {n_seeds} seed(s); every population and lag with its 95 % interval in "
-        f"`tables/{NAME}_time_courses.csv`, per behaviour too; lags outside an episode are "
+        + (
+            " (this seed; every population and lag in "
+            if n_seeds < 2
+            else f" (the curve of the means over {n_seeds} seeds; every population and lag "
+            "with its 95 % interval in "
+        )
+        + f"`tables/{NAME}_time_courses.csv`, per behaviour too; lags outside an episode are "
         "not filled, so late lags rest on the longer episodes: `n_events`).",
     ]
     hm = explained[explained["area"] == "HM"].set_index("component")["mean"]
@@ -263,11 +270,11 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     lines.append(
         f"One PCA space per seed and area, fitted on observation and execution together: the "
         f"first {len(hm)} components hold {hm.sum():.0%} of the HM variance and "
-        f"{som.sum():.0%} of the SOM variance (mean over seeds)."
+        f"{som.sum():.0%} of the SOM variance ({means(n_seeds)})."
     )
     lines.append(
         "Over units, the execution response and the observation increment correlate with "
-        f"r = {format_interval(corr['r'], CORRELATION)} (mean over seeds [95 % interval]); "
+        f"r = {format_interval(corr['r'], CORRELATION)} ({over_seeds(n_seeds)}); "
         "each response is the mean over every trial step of the change from its reference "
         "(execution: null input; observation increment: vision only)."
     )
@@ -278,50 +285,73 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
             report.figure(
                 f"{NAME}_time_courses",
                 plot_time_courses(tc_summary),
-                "HM activity aligned to the onset of a behaviour (top) and to the teacher's "
-                "action changes (bottom), all units and each class, observation against "
-                "execution: mean over seeds, 95 % interval over seeds (logit scale of (0, 1))",
+                "HM activation aligned to the onset of a behaviour (top) and to the teacher's "
+                "action changes (bottom; steps from the event, dotted at 0), the mean over "
+                "all units and over each class (field's definitions), in observation (solid) "
+                "and execution (dashed; performance step 2) ("
+                + interval_note(
+                    n_seeds,
+                    "mean over seeds; bands: 95 % interval over seeds on the logit scale of [0, 1]",
+                )
+                + "); each panel has its own y scale",
             ),
             report.table(f"{NAME}_time_courses_peaks", peaks),
             report.figure(
                 f"{NAME}_class_raster",
                 plot_raster(first_seed(class_rasters)),
-                f"Seed {seed0}: mean activity of each class population over the first "
-                f"{RASTER_STEPS} steps of a typical episode of each behaviour (the episode of "
-                "median length), observation and execution",
+                f"Seed {seed0}: the mean HM activation of all units and of each class "
+                "(rows; darker: higher, colour bars) at each step (columns) of a typical "
+                "episode of each behaviour (the episode of median length, its first "
+                f"{RASTER_STEPS} steps at most; red lines separate the episodes, labelled "
+                "with their behaviour), in observation (left) and execution (right)",
             ),
             report.figure(
                 f"{NAME}_unit_raster",
                 plot_raster(first_seed(rasters)),
-                f"Seed {seed0}: the {RASTER_UNITS} most strongly modulated units of each "
-                "modulated class over the same steps, grouped by class and sorted by the "
-                "behaviour they prefer in execution (strips: class, preferred behaviour)",
+                f"Seed {seed0}: the HM activation (darker: higher) of the {RASTER_UNITS} most "
+                "strongly modulated units of each modulated class (rows) over the same steps "
+                "and episodes, grouped by class and sorted by the behaviour they prefer in "
+                "execution; the strips at the left give each unit's class ('class') and "
+                "preferred behaviour ('pref.'), keyed below",
             ),
             report.figure(
                 f"{NAME}_trajectories",
                 plot_trajectories(first_seed(trajectories)),
-                f"Seed {seed0}: mean trajectories over steps since onset per behaviour in the "
-                "PC1/PC2 plane shared by observation (solid) and execution (dashed); steps "
-                f"reached by at least {V.MIN_EPISODES} episodes",
+                f"Seed {seed0}: the mean population trajectory of each behaviour (colours) "
+                "over the steps since its onset, in the plane of the first two principal "
+                "components of observation and execution together (the share of variance "
+                "each explains on its axis), observation solid, execution dashed; HM "
+                "activation (left) and SOM -distance (right); dot: the onset, cross: the "
+                f"last step drawn, the last one reached by at least {V.MIN_EPISODES} episodes",
             ),
             report.table(f"{NAME}_explained", explained),
             report.figure(
                 f"{NAME}_tuning",
                 plot_tuning_curves(tuning_summary),
-                "Class-mean tuning curves over the robot's x, y and phi "
-                f"({TUNING_BINS} equal bins over the arena) in scene presentation (vision "
-                "only, HM.r) and execution (HM.r2): mean over seeds, 95 % interval",
+                "Class-mean tuning curves: the mean HM activation of each class's units "
+                f"against the robot's x, y and phi ({TUNING_BINS} equal bins over the arena; "
+                "1 unit = 3 cm, phi = 0 faces the front wall) in scene presentation (vision "
+                "only, HM.r; top) and execution (HM.r2; bottom) ("
+                + interval_note(
+                    n_seeds,
+                    "mean over seeds; bands: 95 % interval over seeds on the logit scale of [0, 1]",
+                )
+                + ")",
             ),
             "Tuning depth (a unit's largest minus smallest bin mean over bins of at least "
-            f"{TUNING_MIN_STEPS} steps), averaged over the units of each class, mean over "
-            f"seeds with its 95 % interval (every class curve: `tables/{NAME}_tuning.csv`):",
+            f"{TUNING_MIN_STEPS} steps), averaged over the units of each class ("
+            + ("this seed" if n_seeds < 2 else "mean over seeds with its 95 % interval")
+            + f"; every class curve: `tables/{NAME}_tuning.csv`):",
             report.table(f"{NAME}_tuning_depth", depth_table),
             report.figure(
                 f"{NAME}_scatter",
                 plot_observation_execution(responses),
-                "Each HM unit's observation increment (observation minus vision only) "
-                "against its execution response (execution step 2 minus the null input), "
-                "every seed, coloured by class",
+                "Each HM unit's observation increment (its observation response minus its "
+                "vision-only response) against its execution response (execution step 2 "
+                "minus the null input), "
+                + ("one seed" if n_seeds < 2 else f"the units of all {n_seeds} seeds")
+                + ", coloured by class (field's definitions); dashed: equal responses; grey "
+                "lines: zero",
             ),
             report.table(f"{NAME}_responses", resp_table),
             " ".join(lines),

@@ -4,7 +4,7 @@ Each probing section computes one value per seed for each of its entries here (t
 ``claim_values_<section>`` finding: long-form ``claim, seed, value``); the claims section
 tests them all with :func:`mirror_analysis.stats.claims.evaluate`: one sign-flip test over seeds
 per row (equivalence tests for "no effect" claims), Holm-corrected within each kind. The
-kinds (DESIGN.md section 8): a *claim* the paper makes about its model; a *consistency
+kinds (docs/probes.md, claims protocol): a *claim* the paper makes about its model; a *consistency
 check* that follows from the architecture (reported, not counted); an *analogy* whose
 sentence is about primate cortex. ``docs/paper_to_code.md`` lists every entry.
 """
@@ -27,7 +27,7 @@ REGISTRY: dict[str, tuple[Claim, ...]] = {
         Claim(
             "most_mirror",
             "most neurons display mirror neuron properties (sec. 3)",
-            "share of mirror units among the modulated HM units, minus 0.5",
+            "share of mirror units among the modulated HM units",
             "claim",
             "share of mirror units among modulated units",
             null_value=0.5,

@@ -14,17 +14,34 @@ from mirror_analysis.model.modelfile import atomic_write_bytes
 from mirror_analysis.plots import save_figure
 
 
-def check_writable(out: Path, what: str = "the report") -> Path:
+def check_writable(out: Path, what: str = "the report", flag: str | None = None) -> Path:
     """Refuse a folder that cannot be created or written, before any work starts (by a real
-    write: as root, permission bits refuse nothing, and read-only disks are only seen so)."""
+    write: as root, permission bits refuse nothing, and read-only disks are only seen so).
+
+    Raises
+    ------
+    PermissionError
+        ``out`` cannot be created or written, or it (or a parent of it) is a file; the
+        message names ``flag`` (the option that named the folder), if given.
+    """
     out = Path(out)
+    named = f"{flag} {out}" if flag else str(out)
+    try:
+        blocker = next((p for p in (out, *out.parents) if p.exists()), None)
+    except OSError:  # a parent that cannot be searched: the write below says why
+        blocker = None
+    if blocker is not None and not blocker.is_dir():
+        where = "that path" if blocker == out else str(blocker)
+        raise PermissionError(
+            f"cannot write {what} to {named}: {where} is a file; expected a folder"
+        )
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / f".write-test-{os.getpid()}"
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as exc:
-        raise PermissionError(f"cannot write {what} to {out}: {exc.strerror or exc}") from exc
+        raise PermissionError(f"cannot write {what} to {named}: {exc.strerror or exc}") from exc
     return out
 
 
@@ -38,7 +55,7 @@ def markdown_table(frame: pd.DataFrame, digits: int = 3) -> str:
             if v != 0 and abs(v) < 0.5 * 10.0**-digits:  # e.g. p-values: 3e-05, not 0.000
                 return f"{v:.2g}"
             return f"{v:.{digits}f}"
-        return str(v)
+        return str(v).replace("|", "\\|")  # a bar inside a cell would end it
 
     head = "| " + " | ".join(map(str, frame.columns)) + " |"
     rule = "|" + "|".join("---" for _ in frame.columns) + "|"
@@ -100,11 +117,26 @@ class Report:
         self._pending.append(f"figures/{name}.png")
         return f"![{caption}](figures/{name}.png)\n\n*{caption}*"
 
-    def table(self, name: str, frame: pd.DataFrame, digits: int = 3) -> str:
+    def table(
+        self,
+        name: str,
+        frame: pd.DataFrame,
+        digits: int = 3,
+        shown: pd.DataFrame | None = None,
+    ) -> str:
+        """Write ``frame`` as ``tables/<name>.csv``; return it (or ``shown``, a view of it
+        for readers) as Markdown.
+
+        The Markdown leaves out the columns without any value (with one seed: the
+        intervals and the spread), which the CSV keeps, so the file's columns never depend
+        on the number of seeds.
+        """
         path = self.out / "tables" / f"{name}.csv"
         atomic_write_bytes(path, lambda fh: fh.write(frame.to_csv(index=False).encode()))
         self._pending.append(f"tables/{name}.csv")
-        return markdown_table(frame, digits) + f"\n\n(`tables/{name}.csv`)"
+        shown = frame if shown is None else shown
+        shown = shown.loc[:, ~shown.isna().all()] if len(shown) else shown
+        return markdown_table(shown, digits) + f"\n\n(`tables/{name}.csv`)"
 
     def section(self, name: str, title: str, body: str) -> None:
         text = f"## {title}\n\n{body.strip()}\n"
@@ -122,17 +154,24 @@ class Report:
             path.unlink(missing_ok=True)
 
     def write_index(
-        self, title: str, preamble: str, summary: dict[str, Any], order: tuple[str, ...]
+        self,
+        title: str,
+        opening: str,
+        summary: dict[str, Any],
+        order: tuple[str, ...],
+        closing: str = "",
     ) -> Path:
-        """``README.md`` of the sections in ``summary['experiments']`` (written now or by an
-        earlier run into this folder), in ``order``; and ``summary.json``."""
+        """``README.md``: ``opening``, the sections in ``summary['experiments']`` (written now
+        or by an earlier run into this folder) in ``order``, then ``closing``; and
+        ``summary.json``."""
         texts = {name: text for name, _, text in self.sections}
         for name in summary.get("experiments", []):
             path = self.out / f"{name}.md"
             if name not in texts and path.exists():
                 texts[name] = path.read_text()
         body = "\n".join(texts[name] for name in order if name in texts)
-        text = f"# {title}\n\n{preamble.strip()}\n\n{body}"
+        parts = [f"# {title}", opening.strip(), body.strip(), closing.strip()]
+        text = "\n\n".join(p for p in parts if p) + "\n"
         atomic_write_bytes(self.out / "README.md", lambda fh: fh.write(text.encode()))
         blob = json.dumps(summary, indent=2, sort_keys=True, default=str).encode()
         return atomic_write_bytes(self.out / "summary.json", lambda fh: fh.write(blob))

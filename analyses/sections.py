@@ -14,6 +14,10 @@ from pathlib import Path
 
 #: The groups of per-seed experiments, in report order.
 GROUPS = ("reproduction", "probing")
+#: Figures 3-6 of the paper (``analyses/figures.py``): one section from seed 0, no per-seed part.
+FIGURES = "figures"
+#: The table of the paper's claims, tested on the probing sections' per-seed values.
+CLAIMS = "claims"
 
 
 #: A script's declaration of its place in the report, a top-level line of its source.
@@ -51,3 +55,10 @@ def declared_sections(folder: Path = Path(__file__).parent) -> dict[str, tuple[s
                 f"two experiments of {group!r} declare the same rank: {sorted(entries)}"
             )
     return {group: tuple(name for _, name in sorted(entries)) for group, entries in found.items()}
+
+
+def all_sections() -> tuple[str, ...]:
+    """Every section of the report in its order: the reproduction's experiments,
+    :data:`FIGURES`, the probing experiments and :data:`CLAIMS`."""
+    declared = declared_sections()
+    return (*declared["reproduction"], FIGURES, *declared["probing"], CLAIMS)

@@ -15,7 +15,9 @@ from mirror_analysis.probing.stimulation import (
     MEASURES,
     SITE_LABELS,
 )
-from mirror_analysis.stats.claims import interval
+from mirror_analysis.stats.claims import format_estimate, interval
+
+from .wording import of_seeds, over_seeds
 
 RATE = (0.0, 1.0)
 
@@ -97,20 +99,15 @@ def effect(
     *,
     percent: bool = True,
 ) -> str:
-    """'mean [95 % interval low, high]' over seeds (:func:`mirror_analysis.stats.claims.interval`:
-    bounded for a rate, Student-t for ``bounds=None``), in percent or to two decimals."""
+    """'mean [low, high]' over seeds, the 95 % interval of
+    :func:`mirror_analysis.stats.claims.interval` (bounded for a rate, Student-t for
+    ``bounds=None``), in percent or to two decimals; only the mean with one seed (the
+    sentence says once what its numbers are: :func:`analyses.wording.over_seeds`)."""
     x = np.asarray(values, dtype=np.float64)
     x = x[np.isfinite(x)]
     if x.size == 0:
         return "undefined"
-
-    def fmt(v: float) -> str:
-        return f"{v:.1%}" if percent else f"{v:.2f}"
-
-    mean, low, high = interval(x, bounds)
-    if not (np.isfinite(low) and np.isfinite(high)):
-        return f"{fmt(mean)} (one seed, no interval)"
-    return f"{fmt(mean)} [95 % interval {fmt(low)}, {fmt(high)}]"
+    return format_estimate(*interval(x, bounds), fmt=".1%" if percent else ".2f")
 
 
 def classes_and_fields(units: pd.DataFrame) -> pd.DataFrame:
@@ -165,9 +162,11 @@ def readable(table: pd.DataFrame) -> pd.DataFrame:
 
 def interpretation(means: pd.DataFrame, values: pd.DataFrame, thresholds: pd.DataFrame) -> str:
     top = float(means.loc[means["mode"] == "current", "dose"].max())
+    sham = float(means.loc[means["mode"] == "current", "dose"].min())
+    n = int(means["seed"].nunique())
 
-    def col(kind: str, site: str, context: str, name: str) -> pd.Series:
-        return rows_at(means, kind, site, context, top)[name]
+    def col(kind: str, site: str, context: str, name: str, dose: float = top) -> pd.Series:
+        return rows_at(means, kind, site, context, dose)[name]
 
     def claim(key: str) -> pd.Series:
         return values.loc[values["claim"] == key, "value"]
@@ -180,43 +179,51 @@ def interpretation(means: pd.DataFrame, values: pd.DataFrame, thresholds: pd.Dat
         ]
         reached = th[th["status"] == "reached"]["threshold"]
         if len(reached):
+            at = "a current of" if len(reached) == 1 else "a median current of"
             return (
-                f"the threshold (evoked-action rate 50 %) is reached in {len(reached)} of "
-                f"{len(th)} seeds, at a median current of {reached.median():.2f}"
+                f"the threshold (evoked-action rate 50 %) is reached in "
+                f"{of_seeds(len(reached), len(th))}, at {at} {reached.median():.2f}"
             )
-        return (
-            f"the threshold (evoked-action rate 50 %) is not reached within the doses in any "
-            f"of the {len(th)} seeds"
+        return "the threshold (evoked-action rate 50 %) is not reached within the doses in " + (
+            "this seed" if len(th) == 1 else f"any of the {len(th)} seeds"
         )
 
-    field = (
-        f"Current into every unit of a motor field (the positive control, whatever the units' "
-        f"classes) evokes the field's action in "
-        f"{effect(col('field', 'HM.both', 'trials', 'target_rate'))} of the trial states; "
-        f"{threshold('field')}."
-    )
+    def field(states: str) -> str:
+        return (
+            "Current into every unit of a motor field (the positive control, whatever the "
+            "units' classes) evokes the field's action in "
+            f"{effect(col('field', 'HM.both', 'trials', 'target_rate'))} of {states}; "
+            f"{threshold('field')}."
+        )
+
+    eligible = "the trial states whose unstimulated action is another"
     if col("canonical", "HM.both", "trials", "target_rate").notna().any():
         first = (
-            f"At the top current ({top:g}, both steps) the paper's canonical sets (the units "
-            f"of each motor field) evoke their motor "
-            f"unit's action in {effect(col('canonical', 'HM.both', 'trials', 'target_rate'))} "
-            f"of the trial states and size-matched visually related mirror sets in "
-            f"{effect(col('mirror', 'HM.both', 'trials', 'target_rate'))}; for the canonical "
-            f"sets {threshold('canonical')}. {field}"
+            f"At the top current ({top:g}, both steps; rates: {over_seeds(n)}) the paper's "
+            "canonical sets (the units of each motor field) evoke their motor unit's action "
+            f"in {effect(col('canonical', 'HM.both', 'trials', 'target_rate'))} of {eligible}, "
+            "and size-matched visually related "
+            f"mirror sets in {effect(col('mirror', 'HM.both', 'trials', 'target_rate'))} "
+            "(their difference is tested in the claims table as stim_canonical_vs_mirror); "
+            f"for the canonical sets {threshold('canonical')}. {field('those states')}"
         )
     else:
         first = (
             "No seed has a canonical unit inside a motor field (table above), so there are no "
             "canonical sets and no mirror sets matched to them: 'stim_canonical_vs_mirror' "
-            f"and 'stim_involuntary' have no value. {field}"
+            f"and 'stim_involuntary' have no value. At the top current ({top:g}, both steps; "
+            f"rates: {over_seeds(n)}): {field(eligible)}"
         )
+    step2 = col("mirror_all", "HM.r2", "trials", "action_change") - col(
+        "mirror_all", "HM.r2", "trials", "action_change", sham
+    )
     second = (
         "Current into all visually related mirror units at once changes the action, minus "
         f"the sham, in {effect(claim('stim_mirror_no_action'), None)} of the trial states "
         f"with both steps, {effect(claim('stim_mirror_no_action_step1'), None)} with step 1 "
         f"alone (the SOM winner changes in "
         f"{effect(col('mirror_all', 'HM.r1', 'trials', 'winner_change'))}) and "
-        f"{effect(col('mirror_all', 'HM.r2', 'trials', 'action_change'))} with step 2 alone; "
+        f"{effect(step2, None)} with step 2 alone; "
         f"in the resting network, {effect(claim('stim_mirror_no_action_resting'), None)} "
         "with both steps (per seed and step in the table above). The 'no motor action' "
         "claims are equivalence tests with a 0.05 margin, tested in the claims table."

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from mirror_analysis import MirrorNetwork, NetworkConfig
+from mirror_analysis.progress import labelled
 from mirror_analysis.reproduction.onestep import OneStepHM, OneStepSOM
 
 from .common import (
@@ -51,6 +52,22 @@ TRAINING_STAGES: dict[str, tuple[str, ...]] = {
 }
 #: The :class:`Subject` attribute of each training stage whose name is not the stage's.
 MODEL_ATTRIBUTES: dict[str, str] = {"hierarchy": "network"}
+#: The network each training stage trains, as progress bars and stage timings name it.
+NETWORK_NAMES: dict[str, str] = {
+    "hierarchy-hm": "hierarchy",
+    "hierarchy": "hierarchy",
+    "hierarchy-literal-som": "literal-schedule hierarchy",
+    "onestep-som": "one-step SOM network",
+    "onestep-hm": "one-step HM network",
+}
+#: What each training stage trains, as the stage timings name it.
+STAGE_TITLES: dict[str, str] = {
+    "hierarchy-hm": "hierarchy: HM area",
+    "hierarchy": "hierarchy: SOM area",
+    "hierarchy-literal-som": "literal-schedule hierarchy: SOM area",
+    "onestep-som": "one-step SOM network",
+    "onestep-hm": "one-step HM network",
+}
 
 
 @dataclass
@@ -71,8 +88,9 @@ class Subject:
     #: Content keys of the inputs used so far (name -> SHA-256), see :meth:`input_key`.
     keys: dict[str, str] = field(default_factory=dict, repr=False, compare=False)
 
-    def record(self, n_steps: int, stream: str) -> pd.DataFrame:
-        """Demonstrations of the named seed stream (recorded once, then from the cache)."""
+    def record(self, n_steps: int, stream: str, label: str | None = None) -> pd.DataFrame:
+        """Demonstrations of the named seed stream (recorded once, then from the cache);
+        ``label`` (default: the stream's name) names them on the progress bar."""
         from sim_bullet import record_demonstrations
 
         return record_demonstrations(
@@ -82,15 +100,20 @@ class Subject:
             workers=self.demo_workers,
             cache_dir=self.cache_dir,
             progress=self.progress,
+            label=f"seed {self.seed}, {label or stream}",
         )
 
     @functools.cached_property
     def demonstrations(self) -> pd.DataFrame:
-        return self.record(self.config.demo_steps, "train")
+        return self.record(self.config.demo_steps, "train", "training")
 
     @functools.cached_property
     def test_demonstrations(self) -> pd.DataFrame:
-        return self.record(self.config.test_steps, "test")
+        return self.record(self.config.test_steps, "test", "held-out")
+
+    def _labelled(self, kind: str) -> Any:
+        """Progress bars of this thread named after the seed and the network of ``kind``."""
+        return labelled(f"seed {self.seed}, {NETWORK_NAMES[kind]}")
 
     def _model_entry(self, kind: str) -> tuple[Entry, NetworkConfig]:
         """The cache entry of the model of ``kind`` and its network configuration.
@@ -137,9 +160,10 @@ class Subject:
                     self.demonstrations, progress=self.progress
                 )
 
-        model, digest = cached_model(
-            entry, MODEL_KINDS[kind], build, config_hash=net_config.hash(), seed=int(self.seed)
-        )
+        with self._labelled(kind):
+            model, digest = cached_model(
+                entry, MODEL_KINDS[kind], build, config_hash=net_config.hash(), seed=int(self.seed)
+            )
         self.keys[kind] = digest
         return model
 
@@ -158,7 +182,9 @@ class Subject:
         if found is not None:
             self.keys["hierarchy"] = found[1]
             return found[0]
-        return MirrorNetwork(net_config).fit_hm(self.demonstrations, progress=self.progress)
+        demonstrations = self.demonstrations
+        with self._labelled("hierarchy-hm"):
+            return MirrorNetwork(net_config).fit_hm(demonstrations, progress=self.progress)
 
     @functools.cached_property
     def network(self) -> MirrorNetwork:

@@ -11,13 +11,21 @@ in random start positions" are compared in the section ``table1_readings``.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pandas as pd
 
 from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.plots.intervals import interval_note
 from mirror_analysis.plots.table1 import plot_table1_summary
-from mirror_analysis.reproduction.table1 import format_table1, table1_counts, table1_protocol
-from mirror_analysis.stats.claims import interval
+from mirror_analysis.reproduction.table1 import (
+    PAPER_TABLE1,
+    format_table1,
+    table1_counts,
+    table1_protocol,
+)
+from mirror_analysis.stats.claims import format_estimate, interval
 from mirror_analysis.stats.summary import SUMMARY_COLUMNS, summarise
 from sim_bullet.placements import COLUMNS, PLACEMENTS, place
 
@@ -28,6 +36,8 @@ from .subjects import Subject
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("reproduction", 30)
+#: Where this experiment's headline stands in "What this run found".
+HEADLINE_RANK = 1
 
 NAME = "table1"
 TITLE = "Performance: Table 1"
@@ -142,14 +152,52 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
     return {"table1_steps": cached_frame(entry, compute)}
 
 
+def ordering_sentence(summary: pd.DataFrame) -> str:
+    """How the behaviours rank by errors per 1000 steps, beside the paper's ranking, as far
+    as the seeds carry it (``summary``: :func:`summarise_over_seeds` per behaviour)."""
+    rows = summary.set_index("behaviour")
+    order = list(rows["mean"].sort_values().index)
+    paper = sorted(PAPER_TABLE1, key=lambda b: PAPER_TABLE1[b][0])
+    text = "The means rank " + " < ".join(repr(b) for b in order)
+    text += (
+        ", as in the paper"
+        if order == paper
+        else f"; the paper ranks {' < '.join(map(repr, paper))}"
+    )
+    if int(rows["n"].min()) < 2:
+        return text + " (one seed: whether this ranking holds over seeds cannot be told)."
+    overlapping = [
+        f"{a!r} and {b!r}"
+        for a, b in itertools.pairwise(order)
+        if rows.loc[a, "ci_high"] >= rows.loc[b, "ci_low"]
+    ]
+    if overlapping:
+        return text + f"; the intervals of {' and of '.join(overlapping)} overlap."
+    return text + "; the intervals of neighbouring behaviours do not overlap."
+
+
+def headline(results: dict[str, object], seeds: int) -> list[str]:
+    """The report's opening sentences on Table 1."""
+    rows = {r["behaviour"]: r for r in results["table1_errors"]}
+    cells = ", ".join(
+        f"{b!r} {format_estimate(rows[b]['mean'], rows[b]['ci_low'], rows[b]['ci_high'], '.0f')}"
+        f" (paper {PAPER_TABLE1[b][0]})"
+        for b in WORDS
+    )
+    return [
+        f"Table 1, performance from the instruction and the robot's own vision at random "
+        f"placements (the primary reading, the authors' placement box): errors per 1000 "
+        f"steps {cells}.",
+        ordering_sentence(pd.DataFrame(results["table1_errors"])),
+    ]
+
+
 def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object]:
     steps = frames["table1_steps"]
     counts = table1_counts(steps, by=["seed"])
     n_steps = int(counts["steps"].max())
-    # an error count is a rate of its steps: its interval stays in [0, steps]
-    summary = summarise_over_seeds(counts, "errors", ["behaviour"], bounds=(0, n_steps))
-    mean = summary.set_index("behaviour")["mean"]
-    per_1000 = summarise_over_seeds(
+    # errors per 1000 steps, the paper's unit: a rate, whose interval stays in [0, 1000]
+    summary = summarise_over_seeds(
         counts.assign(errors_per_1000=1000.0 * counts["errors"] / counts["steps"]),
         "errors_per_1000",
         ["behaviour"],
@@ -157,28 +205,31 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
     )
     units = [c for c in counts.columns if c.startswith(("minus_", "plus_"))]
     per_unit = counts.groupby("behaviour", sort=False)[units].mean().reset_index()
-    best, worst = mean.idxmin(), mean.idxmax()
-    ranking = " < ".join(f"{b!r} ({mean[b]:.0f})" for b in mean.sort_values().index)
     interpretation = (
         f"Placements: reading {PRIMARY!r} (the primary; every reading in the section "
-        f"'table1_readings'). Errors per {n_steps} steps, mean over "
-        f"{steps['seed'].nunique()} seed(s): {ranking}. "
-        f"The paper ranks 'lift' (62) < 'go' (242) < 'pick' (538); here {best!r} is performed "
-        f"best and {worst!r} worst"
-        + (", as in the paper." if (best, worst) == ("lift", "pick") else ", unlike the paper.")
+        f"'table1_readings'); {n_steps} steps per behaviour and seed, errors per 1000 "
+        f"steps in the table above. " + ordering_sentence(summary)
     )
     body = "\n\n".join(
         [
             __doc__.split("\n\n", 1)[1].strip(),
             format_table1(counts),
+            "Errors per 1000 steps (mean over seeds):",
             report.table("table1_errors", summary),
+            f"Errors per motor unit and sign, counts in {n_steps} steps (mean over seeds):",
             report.table("table1_units_mean", per_unit, digits=1),
             report.figure(
                 "table1",
-                plot_table1_summary(per_1000),
-                "Table 1 errors per 1000 steps per behaviour across seeds (95 % Student-t "
-                "interval on the logit scale of [0, 1000], as in the table); the paper's "
-                "figures as markers",
+                plot_table1_summary(summary),
+                "Table 1: errors per 1000 steps of each instructed behaviour (an error: a "
+                "step at which the student's action differs from the teacher's). Grey bars: "
+                "this model ("
+                + interval_note(
+                    steps["seed"].nunique(),
+                    "mean over seeds; error bars: 95 % Student-t interval on the logit scale "
+                    "of [0, 1000], as in the table",
+                )
+                + "); red diamonds: the paper's Table 1",
             ),
             interpretation,
         ]

@@ -18,14 +18,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.model.encoding import ACTIONS, WORDS
+from mirror_analysis.plots.intervals import interval_note
 from mirror_analysis.plots.table1 import plot_table1_readings
 from mirror_analysis.reproduction.table1 import (
     PAPER_TABLE1,
+    SIGNS,
+    count_column,
     mean_worst_unit,
     table1_counts,
     table1_protocol,
 )
+from mirror_analysis.stats.claims import format_estimate, interval
 from sim_bullet.placements import PLACEMENTS
 
 from . import table1
@@ -35,6 +39,7 @@ from .entry import entry_points
 from .report import Report
 from .subjects import Subject
 from .table1 import summarise_over_seeds
+from .wording import compared, over_seeds
 
 #: This experiment's place in the report (:func:`analyses.sections.declared_sections`).
 SECTION = ("reproduction", 40)
@@ -61,6 +66,8 @@ READINGS: dict[str, str] = {
 }
 #: The paper's ordering of the behaviours by errors, best first.
 PAPER_ORDER = tuple(sorted(PAPER_TABLE1, key=lambda w: PAPER_TABLE1[w][0]))
+#: Table 1's unit, the paper's: errors per 1000 steps (a rate in [0, 1000]).
+PER = 1000
 
 
 #: The model kinds this experiment uses (``analyses.subjects.MODEL_KINDS``; trained before it
@@ -94,15 +101,23 @@ def per_seed(subject: Subject) -> dict[str, pd.DataFrame]:
 
 
 # -- across seeds -------------------------------------------------------------------------
+def per_1000(counts: pd.DataFrame) -> pd.DataFrame:
+    """:func:`table1_counts` rows with ``errors`` and every unit's count rescaled to errors
+    per 1000 steps, the paper's unit (``steps`` kept)."""
+    cols = ["errors", *(count_column(u, s) for u in ACTIONS for s in SIGNS)]
+    out = counts.copy()
+    out[cols] = out[cols].astype(float).mul(PER).div(out["steps"], axis=0)
+    return out
+
+
 def sensitivity(steps: pd.DataFrame) -> pd.DataFrame:
-    """Errors per reading x behaviour (mean over seeds, 95 % interval on the logit scale of
-    [0, steps], as Table 1 everywhere: :func:`analyses.table1.summarise_over_seeds`) and the most
-    failing unit (largest mean count over seeds; ties to the first unit, '-' before '+')."""
+    """Errors per 1000 steps per reading x behaviour (mean over seeds, 95 % interval on the
+    logit scale of [0, 1000], as Table 1 everywhere: :func:`analyses.table1.summarise_over_seeds`)
+    and the most failing unit (largest mean count per 1000 steps over seeds; ties to the
+    first unit, '-' before '+')."""
     by = ["network", "reading"]
-    counts = table1_counts(steps, by=[*by, "seed"])
-    summary = summarise_over_seeds(
-        counts, "errors", [*by, "behaviour"], bounds=(0, int(counts["steps"].max()))
-    )
+    counts = per_1000(table1_counts(steps, by=[*by, "seed"]))
+    summary = summarise_over_seeds(counts, "errors", [*by, "behaviour"], bounds=(0, PER))
     keys = [*by, "behaviour"]
     grouped = counts.groupby(keys, sort=False)
     steps_per = grouped["steps"].mean().rename("steps")
@@ -176,21 +191,81 @@ def facts(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _sentence(row: pd.Series) -> str:
+def _overlaps(group: pd.DataFrame) -> str:
+    """Over several seeds, which neighbours of the means' ranking have overlapping
+    intervals (``group``: one network and reading of :func:`sensitivity`)."""
+    g = group.set_index("behaviour")
+    order = list(g["errors"].sort_values().index)
+    pairs = [
+        f"{a!r} and {b!r}"
+        for a, b in itertools.pairwise(order)
+        if not g.at[a, "errors_high"] < g.at[b, "errors_low"]
+    ]
+    if pairs:
+        return f"; the intervals of {' and of '.join(pairs)} overlap"
+    return "; the intervals of neighbouring behaviours do not overlap"
+
+
+def _sentence(row: pd.Series, group: pd.DataFrame) -> str:
     units = "; ".join(
         f"'{w}' {row[f'{w}_worst']} "
         + (
-            "(as the paper)"
+            "(same as the paper)"
             if row[f"{w}_as_paper"]
             else f"(paper: {PAPER_TABLE1[w][1]} {PAPER_TABLE1[w][2]})"
         )
         for w in WORDS
     )
     order = "holds" if row["ordering_as_paper"] else "does not hold"
+    if int(group["seeds"].min()) > 1:
+        order += " for the means" + _overlaps(group)
     return (
         f"- `{row['reading']}` ({row['network']}): {row['ordering']}; the ordering "
         f"'lift' < 'go' < 'pick' {order}. Most failing units: {units}. "
-        f"{row['facts_held']} of {row['facts']} facts hold."
+        f"{row['facts_held']} of the paper's {row['facts']} facts "
+        + ("holds." if row["facts_held"] == 1 else "hold.")
+    )
+
+
+def literal_sentence(counts: pd.DataFrame) -> str:
+    """The literal SOM schedule against the default under the primary reading, errors per
+    1000 steps, with the per-seed difference as far as the seeds carry it (``counts``:
+    :func:`table1_counts` by network, reading and seed)."""
+    rows = per_1000(counts[counts["reading"] == PRIMARY])
+    wide = rows.pivot_table(index=["behaviour", "seed"], columns="network", values="errors")
+    if not set(NETWORKS) <= set(wide.columns):
+        return ""
+    n = int(rows["seed"].nunique())
+    parts = []
+    for w in WORDS:
+        if w not in wide.index.get_level_values("behaviour"):
+            continue
+        one = wide.loc[w]
+        x = (one[LITERAL] - one[HIERARCHY]).dropna().to_numpy(float)
+        m, lo, hi = interval(x)
+        text = (
+            f"'{w}' {one[LITERAL].mean():.0f} against {one[HIERARCHY].mean():.0f} (literal "
+            f"minus default {format_estimate(m, lo, hi, '+.0f')}"
+        )
+        if n > 1:
+            text += ": " + compared(
+                x.size,
+                m,
+                lo,
+                hi,
+                "more errors with the literal schedule",
+                "fewer errors with the literal schedule",
+            )
+        parts.append(text + ")")
+    which = (
+        "this seed"
+        if n < 2
+        else f"means over {n} seeds; literal minus default: the mean [95 % interval] of the "
+        "per-seed differences"
+    )
+    return (
+        "Under the primary reading, errors per 1000 steps with the literal SOM schedule "
+        f"against the default schedule ({which}): " + ", ".join(parts) + "."
     )
 
 
@@ -218,40 +293,49 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         + " (fraction of training, sigma): 12 -> 0.1 over the first 10 % of the steps, back "
         "to 1, then 1 -> 0.01; the default reads the sentence as 12 -> 1 -> 0.01."
     )
-    sentences = "\n".join(_sentence(r) for _, r in checks.iterrows())
-    cmp = table[table["reading"] == PRIMARY].pivot_table(
-        index="behaviour", columns="network", values="errors", sort=False
+    sentences = "\n".join(
+        _sentence(r, table[(table["network"] == r["network"]) & (table["reading"] == r["reading"])])
+        for _, r in checks.iterrows()
     )
-    literal_txt = ""
-    if set(NETWORKS) <= set(cmp.columns):
-        literal_txt = (
-            "Under the primary reading the literal SOM schedule gives "
-            + ", ".join(
-                f"'{w}' {cmp.at[w, LITERAL]:.1f} (default schedule {cmp.at[w, HIERARCHY]:.1f})"
-                for w in WORDS
-                if w in cmp.index
-            )
-            + f" errors per {n_steps} steps."
-        )
+    n_seeds = int(table["seeds"].max())
+    literal_txt = literal_sentence(table1_counts(steps, by=["network", "reading", "seed"]))
     body = "\n\n".join(
         [
             __doc__.split("\n\n", 1)[1].strip(),
             readings,
             primary,
-            f"Errors per {n_steps} steps per behaviour, mean over "
-            f"{int(table['seeds'].max())} seed(s) with a 95 % interval (Student-t on the logit "
-            f"scale of [0, {n_steps}], as everywhere in the report), and the most "
-            "failing unit (largest mean count; '-' wrongly inactive, '+' wrongly active):",
+            f"Errors per 1000 steps per behaviour, the paper's unit (measured on {n_steps:,} "
+            + ("steps per behaviour; " if n_steps == PER else "steps per behaviour and rescaled; ")
+            + over_seeds(
+                n_seeds,
+                "95 % interval, Student-t on the logit scale of [0, 1000], as everywhere in "
+                "the report",
+            )
+            + "), and the most failing unit ("
+            + ("its" if n_seeds < 2 else "the largest mean")
+            + " count per 1000 steps; '-' wrongly inactive, '+' wrongly active):",
             report.table("table1_sensitivity", table, digits=1),
             report.table("table1_sensitivity_facts", checks, digits=1),
             report.figure(
                 "table1_readings",
                 plot_table1_readings(data=counts, hue="reading", order=order, bounded=True),
-                "Table 1 errors per reading and behaviour across seeds (95 % interval, logit "
-                "scale); "
-                "the paper's figures as markers",
+                "Table 1 under each reading of the paper's placements (bar colours; the "
+                "readings are listed above, 'authors_box, literal SOM' is the primary reading "
+                "with the SOM schedule read literally): errors per 1000 steps of each "
+                "instructed behaviour ("
+                + interval_note(
+                    counts["seed"].nunique(),
+                    "mean over seeds; error bars: 95 % Student-t interval on the logit scale "
+                    "of [0, 1000]",
+                )
+                + "; a '0' marks a bar of no error at all). Red diamond and dashed line: the "
+                "paper's Table 1",
             ),
-            "Which of the paper's facts hold under each reading:\n\n" + sentences,
+            "Which of the paper's facts hold under each reading, "
+            + ("in this seed" if n_seeds < 2 else f"for the means over {n_seeds} seeds")
+            + " (one seed cannot tell whether they hold over seeds)" * (n_seeds < 2)
+            + ":\n\n"
+            + sentences,
             literal_txt,
         ]
     )

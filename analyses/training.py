@@ -55,16 +55,19 @@ def section(report: Report, frames: dict[str, pd.DataFrame]) -> dict[str, object
         [summarise(data.assign(measure=m), m, ["measure"]) for m in measures], ignore_index=True
     )
     first = data.iloc[0]
+    n = int(data["seed"].nunique())
     body = "\n\n".join(
         [
-            f"Each seed learned from its own {int(first['train_steps']):,} demonstration steps "
+            ("Each seed" if n > 1 else "The one seed")
+            + f" learned from its own {int(first['train_steps']):,} demonstration steps "
             f"recorded in the arena ({int(first['hm_samples']):,} HM and "
             f"{int(first['som_samples']):,} SOM training examples) and was tested on "
             f"{int(first['test_steps']):,} held-out steps of another seed stream. Errors are "
             "measured on the held-out steps: the HM's squared reconstruction error of "
             "z = (vision, motor), the SOM's quantisation error and topographic error on "
             "i = (language, r), and the mean length of each behaviour in the training data "
-            "(the paper: about 25 steps).",
+            "(the paper: about 25 steps). The table gives "
+            + ("this seed's values." if n < 2 else f"means over {n} seeds with 95 % intervals."),
             report.table("training", summary),
         ]
     )

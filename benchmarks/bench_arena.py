@@ -1,4 +1,4 @@
-"""Benchmark of the PyBullet arena (issues 3 and 13).
+"""Benchmark of the PyBullet arena (docs/speed.md, "The arena").
 
 Prints, from one run:
 

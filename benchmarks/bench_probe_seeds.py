@@ -1,6 +1,6 @@
 """Wall clock of the whole probing (every ``probe_*`` section and the claims) from cached networks.
 
-The issue's budget: probing 10 paper-preset seeds in at most 10 minutes on this 2-core
+The budget: probing 10 paper-preset seeds in at most 10 minutes on this 2-core
 machine. The cache given with ``--cache-dir`` must hold the trained networks of those seeds
 (``mirror-analysis reproduce --preset paper --seeds 10``); it is copied to a temporary
 folder without its probing results, so every probing result is computed again from the
@@ -85,7 +85,7 @@ def main() -> None:
         f"probing {args.seeds} {args.preset}-preset seeds from cached networks: {wall:.0f} s "
         f"(budget {BUDGET_SECONDS:.0f} s: {'within' if wall <= BUDGET_SECONDS else 'OVER'})"
     )
-    stages = summary["stage_seconds_summed_over_seeds"]
+    stages = summary["runs"][-1]["stage_seconds_summed_over_seeds"]
     for name, seconds in sorted(stages.items(), key=lambda kv: -kv[1]):
         print(f"  {name:24s} {seconds:7.1f} s (summed over seeds)")
 

@@ -6,7 +6,7 @@ every condition (observation, execution, vision only, language only, null) with
 the
 network at once; the plain reference, in the same run, records the same steps one at a
 time through ``recognise``/``perform`` (what a user would write with a loop). A unit-step is
-one unit's value at one trial step in one condition. Also reports the memory of the issue's
+one unit's value at one trial step in one condition. Also reports the memory of the reference
 recording (20 episodes x 25 steps x 1,600 units x 4 conditions x 5 seeds) and the speed of
 streaming the long-form table to Parquet.
 
@@ -74,8 +74,8 @@ def main() -> None:
     n_slow = unit_steps(record(net, small))
     fast_rate, slow_rate = n_fast / fast, n_slow / slow
 
-    # the issue's recording: 20 episodes x 25 steps x 1,600 units x 4 conditions x 5 seeds
-    issue_bytes = 20 * 25 * 1600 * 4 * 5 * np.dtype(np.float32).itemsize
+    # the reference recording: 20 episodes x 25 steps x 1,600 units x 4 conditions x 5 seeds
+    reference_bytes = 20 * 25 * 1600 * 4 * 5 * np.dtype(np.float32).itemsize
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "recording.parquet"
         t0 = time.perf_counter()
@@ -93,7 +93,7 @@ def main() -> None:
         f"record() is {fast_rate / slow_rate:.1f}x faster"
     )
     print(f"arrays of this recording: {sum(a.nbytes for a in rec.arrays.values()) / 1e6:.0f} MB")
-    print(f"the issue's recording (5 seeds) as float32 arrays: {issue_bytes / 1e6:.0f} MB")
+    print(f"the reference recording (5 seeds) as float32 arrays: {reference_bytes / 1e6:.0f} MB")
     print(
         f"long-form Parquet stream: {n_fast / parquet_s / 1e6:.1f} M rows/s, "
         f"{size / 1e6:.0f} MB on disk"

@@ -34,7 +34,7 @@ import psutil
 
 from sim_bullet.workers import usable_cpus
 
-#: Issue 13's budgets on the project's 2-core machine (paper preset, cold cache).
+#: The project's time budgets on its 2-core machine (paper preset, cold cache; docs/speed.md).
 BUDGETS = {(1, False): 150.0, (10, True): 900.0}
 
 
@@ -100,7 +100,7 @@ def reproduce(folder: Path, options: list[str]) -> dict[str, Any]:
     measured = run_measured(argv)
     summary = json.loads((out / "summary.json").read_text())
     tables = {p.name: p.read_bytes() for p in sorted((out / "tables").glob("*.csv"))}
-    return {**measured, "summary": summary, "tables": tables}
+    return {**measured, "run": summary["runs"][-1], "tables": tables}
 
 
 def median_wall(runs: list[dict[str, Any]]) -> float:
@@ -114,9 +114,9 @@ def describe(name: str, runs: list[dict[str, Any]]) -> None:
     print(
         f"{name:<34}wall {statistics.median(walls):7.1f} s (runs {each})"
         f"  CPU {last['cpu']:7.1f} s  peak memory {last['peak_mib']:6.0f} MiB"
-        f"  engine {last['summary']['engine']}, workers {last['summary']['workers']}"
+        f"  engine {last['run']['engine']}, workers {last['run']['workers']}"
     )
-    for stage, seconds in last["summary"]["stage_seconds_summed_over_seeds"].items():
+    for stage, seconds in last["run"]["stage_seconds_summed_over_seeds"].items():
         print(f"    {stage:<30}{seconds:8.1f} s")
 
 

@@ -29,7 +29,7 @@ class Embodiment(Protocol):
     """Reset to a state, apply an action, read the state, ask the teacher.
 
     ``vision_frame`` returns the (x, y, phi) the network sees, i.e. the state measured
-    from the nearest wall as the paper's high-level vision does (DESIGN.md section 3).
+    from the nearest wall as the paper's high-level vision does (docs/arena.md section 2).
     """
 
     def reset(self, state: StateLike) -> StateLike: ...

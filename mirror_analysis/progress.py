@@ -3,7 +3,9 @@
 Long loops run chunk by chunk (:func:`run_chunks`). A caller that runs them on a thread can
 ask them to stop (:func:`stop_on`): the loop ends at its next chunk boundary by raising
 :class:`Stopped`, so a run interrupted in its main thread does not wait for the trainings
-still running on other threads.
+still running on other threads. A caller can also say what the work is for
+(:func:`labelled`): every bar of the thread then names it, e.g. "seed 0, one-step SOM: SOM
+area (Kohonen)", so that bars of networks trained side by side can be told apart.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import threading
 from collections.abc import Callable, Iterator
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm.std import tqdm  # text bars on stderr, also in a notebook without ipywidgets
 
 
 class Stopped(RuntimeError):
@@ -39,12 +41,31 @@ def stop_on(event: threading.Event) -> Iterator[None]:
         _local.stop = previous
 
 
+@contextlib.contextmanager
+def labelled(label: str) -> Iterator[None]:
+    """In this thread, prefix every progress bar's description with ``label`` (an inner
+    label replaces an outer one until its block ends)."""
+    previous = getattr(_local, "label", "")
+    _local.label = str(label)
+    try:
+        yield
+    finally:
+        _local.label = previous
+
+
+def current_label() -> str:
+    """The label :func:`labelled` set in this thread ('' when none)."""
+    return getattr(_local, "label", "")
+
+
 def progress_bar(total: int, desc: str, enabled: bool = True, unit: str = "sample") -> tqdm:
     """A tqdm bar on stderr counting ``total`` items (``unit``s: samples are counted in
-    thousands, ``k``); a no-op bar when not ``enabled``."""
+    thousands, ``k``), named ``desc`` after this thread's :func:`labelled` label; a no-op
+    bar when not ``enabled``."""
+    label = current_label()
     return tqdm(
         total=total,
-        desc=desc,
+        desc=f"{label}: {desc}" if label else desc,
         disable=not enabled,
         unit=unit,
         unit_scale=unit == "sample",

@@ -1,6 +1,6 @@
 """A synthetic demonstration stream for tests and physics-free demos.
 
-The same table schema as ``sim_bullet``'s demonstrations (DESIGN.md section 2), produced by
+The same table schema as ``sim_bullet``'s demonstrations (docs/arena.md section 8), produced by
 a toy teacher whose motor command depends on the word in the same visual state: so a
 network can only perform it by letting the language input select the action.
 """

@@ -6,61 +6,57 @@ embodiment protocol (:class:`BulletEmbodiment`, :class:`KinematicTwin`) that the
 See docs/arena.md.
 """
 
-from ._cache import default_cache_dir, resolve_cache_dir
-from .arena import Arena, ArenaConfig, robot_urdf_path
-from .demonstrations import (
-    COLUMNS,
-    DemonstrationConfig,
-    record_demonstrations,
-    write_demonstrations,
-)
-from .docking import DockingPolicy, ScriptedDocking, load_or_train_docking, train_docking
-from .docking_task import DockingConfig
-from .embodiment import BulletEmbodiment, KinematicTwin
-from .geometry import (
-    DEFAULT_GEOMETRY,
-    WALLS,
-    ArenaGeometry,
-    nearest_wall,
-    target_polar,
-    vision_frame,
-    wall_frame,
-)
-from .plotting import plot_trajectories
-from .teacher import Teacher, TeacherConfig, sample_start_state, teacher_action
-from .vocabulary import ACTIONS, BEHAVIOURS, State, wrap_angle
+from __future__ import annotations
 
-__all__ = [
-    "ACTIONS",
-    "BEHAVIOURS",
-    "COLUMNS",
-    "DEFAULT_GEOMETRY",
-    "WALLS",
-    "Arena",
-    "ArenaConfig",
-    "ArenaGeometry",
-    "BulletEmbodiment",
-    "DemonstrationConfig",
-    "DockingConfig",
-    "DockingPolicy",
-    "KinematicTwin",
-    "ScriptedDocking",
-    "State",
-    "Teacher",
-    "TeacherConfig",
-    "default_cache_dir",
-    "load_or_train_docking",
-    "nearest_wall",
-    "plot_trajectories",
-    "record_demonstrations",
-    "resolve_cache_dir",
-    "robot_urdf_path",
-    "sample_start_state",
-    "target_polar",
-    "teacher_action",
-    "train_docking",
-    "vision_frame",
-    "wall_frame",
-    "wrap_angle",
-    "write_demonstrations",
-]
+import importlib
+from typing import Any
+
+#: The module of each public name, imported on first use: importing ``sim_bullet`` (or one of
+#: its light modules, e.g. ``sim_bullet.workers`` for a command's ``--help``) does not load the
+#: physics engine until a name that needs it is used.
+_LAZY: dict[str, str] = {
+    **dict.fromkeys(("default_cache_dir", "resolve_cache_dir"), "._cache"),
+    **dict.fromkeys(("Arena", "ArenaConfig", "robot_urdf_path"), ".arena"),
+    **dict.fromkeys(
+        ("COLUMNS", "DemonstrationConfig", "record_demonstrations", "write_demonstrations"),
+        ".demonstrations",
+    ),
+    **dict.fromkeys(
+        ("DockingPolicy", "ScriptedDocking", "load_or_train_docking", "train_docking"),
+        ".docking",
+    ),
+    "DockingConfig": ".docking_task",
+    **dict.fromkeys(("BulletEmbodiment", "KinematicTwin"), ".embodiment"),
+    **dict.fromkeys(
+        (
+            "DEFAULT_GEOMETRY",
+            "WALLS",
+            "ArenaGeometry",
+            "nearest_wall",
+            "target_polar",
+            "vision_frame",
+            "wall_frame",
+        ),
+        ".geometry",
+    ),
+    "plot_trajectories": ".plotting",
+    **dict.fromkeys(
+        ("Teacher", "TeacherConfig", "sample_start_state", "teacher_action"), ".teacher"
+    ),
+    **dict.fromkeys(("ACTIONS", "BEHAVIOURS", "State", "wrap_angle"), ".vocabulary"),
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    """A public name, imported from its module on first use (then kept)."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -8,21 +8,15 @@ world is ``pi - phi``.
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import math
-import os
-import sys
 import time
-from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from typing import Any, ClassVar
 
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
+from ._pybullet import BulletClient, pybullet, quiet_c_output
 from .geometry import DEFAULT_GEOMETRY, ArenaGeometry, check_free
 from .vocabulary import ACTIONS, State, check_action, wrap_angle
 
@@ -69,7 +63,7 @@ class ArenaConfig:
         every control step starts and ends (nearly) at rest and steps do not bleed into each
         other.
     step_units, turn_rad : float
-        The nominal step (DESIGN: 0.9 units, 0.1 rad); used for the wheel velocities.
+        The nominal step (the authors': 0.9 units, 0.1 rad); used for the wheel velocities.
     forward_gain, turn_gain : float
         Calibration factors multiplying the nominal wheel velocities (measured with
         ``python -m sim_bullet.calibration``, see docs/arena.md).
@@ -130,30 +124,6 @@ class ArenaConfig:
         raise ValueError(f"unknown action {action!r}; expected one of {ACTIONS}")
 
 
-@contextlib.contextmanager
-def _quiet_c_stdout() -> Iterator[None]:
-    """Silence what the PyBullet C library prints on connect (``argv[0]=``) on fd 1."""
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # no real stdout (e.g. captured): nothing to do
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(fd)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, fd)
-        yield
-    finally:
-        try:
-            ctypes.CDLL(None).fflush(None)
-        except (OSError, AttributeError):  # pragma: no cover - non-POSIX libc
-            pass
-        os.dup2(saved, fd)
-        os.close(saved)
-        os.close(devnull)
-
-
 class PhysicsTimer:
     """Opt-in, process-wide accounting of the time spent in the physics calls of ``apply``.
 
@@ -202,7 +172,7 @@ class Arena:
         self.config = config if config is not None else ArenaConfig()
         self.geometry = self.config.geometry
         mode = pybullet.GUI if gui else pybullet.DIRECT
-        with _quiet_c_stdout():
+        with quiet_c_output():  # the C library's "argv[0]=" on connect, on fd 1
             self._client: BulletClient | None = BulletClient(connection_mode=mode)
         self.client_id: int = self._client._client
         self._velocities = {a: self.config.wheel_velocities(a) for a in ACTIONS}

@@ -267,6 +267,7 @@ def generate(
     docking_policy: DockingPolicy | None = None,
     cache_dir: str | os.PathLike[str] | None = None,
     cache: bool = True,
+    label: str = "",
 ) -> pd.DataFrame:
     """Generate the table for ``cfg`` (no table cache; see :func:`record_demonstrations`).
 
@@ -282,9 +283,10 @@ def generate(
     ]
     bar = None
     if progress:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm
 
-        bar = tqdm(total=cfg.n_steps, desc=f"demonstrations ({cfg.mode})", unit="step")
+        desc = f"demonstrations ({cfg.mode})"
+        bar = tqdm(total=cfg.n_steps, desc=f"{label}: {desc}" if label else desc, unit="step")
     segments: list[dict[str, np.ndarray]] = []
     try:
         if workers == 1:
@@ -396,6 +398,7 @@ def record_demonstrations(
     arena_config: ArenaConfig | None = None,
     segment_steps: int = 2000,
     backend: str = "bullet",
+    label: str = "",
 ) -> pd.DataFrame:
     """Record ``n_steps`` control steps of the teacher looping go -> pick -> lift -> go.
 
@@ -416,6 +419,9 @@ def record_demonstrations(
         Read and write the Parquet cache (keyed by the hash of the whole configuration).
     progress : bool
         Show a tqdm progress bar.
+    label : str
+        What the demonstrations are for, named on the progress bar (e.g. ``'seed 0,
+        training'``).
     teacher_config, arena_config : optional
         Teacher and physics configuration (default: the documented defaults).
     segment_steps : int
@@ -438,7 +444,7 @@ def record_demonstrations(
         arena=arena_config if arena_config is not None else ArenaConfig(),
     )
     if not cache:  # the docking learner's own cache stays in use
-        return generate(cfg, workers=workers, progress=progress, cache_dir=cache_dir)
+        return generate(cfg, workers=workers, progress=progress, cache_dir=cache_dir, label=label)
     docking_policy = docking_for(cfg, cache_dir=cache_dir)
     key = demonstrations_key(cfg, docking_policy)
     path = demonstration_cache_path(cfg, cache_dir, docking_policy=docking_policy)
@@ -448,7 +454,12 @@ def record_demonstrations(
         except Exception as exc:  # any failure to validate: rebuild, never use
             logger.warning("demonstration cache %s is invalid (%s); rebuilding", path, exc)
     df = generate(
-        cfg, workers=workers, progress=progress, docking_policy=docking_policy, cache_dir=cache_dir
+        cfg,
+        workers=workers,
+        progress=progress,
+        docking_policy=docking_policy,
+        cache_dir=cache_dir,
+        label=label,
     )
     record = _record(cfg, key)
     df.attrs["sha256"] = write_entry(path, lambda p: _write_parquet(p, df), record)

@@ -1,7 +1,7 @@
 """'pick' by reinforcement: the authors' actor-critic docking learner, and a scripted alternative.
 
 The learner of Weber, Wermter & Zochios (2004, "Robot docking with neural vision and
-reinforcement"), as the authors' simulator has it (DESIGN.md section 3, 'pick'). What it sees
+reinforcement"), after the authors' simulator (docs/authors_simulator.md, 'Docking'). What it sees
 and meets (visual field, state code, reward, kinematics, starts) is
 :mod:`sim_bullet.docking_task`; its evaluation is :mod:`sim_bullet.docking_evaluation`.
 
@@ -182,9 +182,9 @@ def train_docking(
     c0 = time.process_time()
     it = range(cfg.n_updates)
     if progress:
-        from tqdm.auto import tqdm
+        from tqdm import tqdm
 
-        it = tqdm(it, desc="training docking", unit="it")
+        it = tqdm(it, desc="teacher: docking learner ('pick')", unit="update")
     for _ in it:
         idx, w = code(x, y, phi)
         v = np.einsum("nk,nk->n", critic[idx], w)

@@ -1,7 +1,7 @@
 """The docking task, vectorised: configuration, view, twin step, reward, starts, state code.
 
 What the actor-critic docking learner of :mod:`sim_bullet.docking` sees and meets, for a
-batch of robots at once (DESIGN.md section 3, 'pick'):
+batch of robots at once (the authors' task: docs/authors_simulator.md, 'Docking'):
 
 * **Visual field**: the target's position in the robot's 16 x 24 view rectangle,
   ``(a, b) =`` :func:`~sim_bullet.geometry.view_position` (``a = 16 - d cos th`` from the far
@@ -99,7 +99,7 @@ class DockingConfig:
         Heading of the training starts: 0 (the authors) or uniform on (-pi, pi] (for a
         'pick' that starts wherever 'go' enters the pick zone, as in continue mode).
     timeout : int
-        Step limit of a 'pick' episode (DESIGN: 200): the teacher's and the evaluations'.
+        Step limit of the teacher's and the evaluations' 'pick' episodes (docs/arena.md section 6).
     success_x, success_y, success_x_any : float
         'pick' succeeds (docked) when x < success_x and |y| < success_y, or x < success_x_any.
     """

@@ -1,7 +1,7 @@
 """The embodiment protocol and its two backends: the PyBullet arena and the kinematic twin.
 
 :class:`BulletEmbodiment` drives the PyBullet :class:`~sim_bullet.arena.Arena`;
-:class:`KinematicTwin` applies the exact DESIGN kinematics
+:class:`KinematicTwin` applies the authors' kinematics exactly
 (:func:`~sim_bullet.kinematics.kinematic_step`, no physics). Both share the behaviour context
 of their vision frame (:class:`BehaviourContext`).
 
@@ -109,7 +109,7 @@ class BulletEmbodiment:
 
 
 class KinematicTwin:
-    """Embodiment protocol backed by the exact DESIGN kinematics (no physics).
+    """Embodiment protocol backed by the authors' exact kinematics (no physics).
 
     Parameters
     ----------

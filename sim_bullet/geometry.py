@@ -263,7 +263,7 @@ def target_in_view(state: State, geometry: ArenaGeometry = DEFAULT_GEOMETRY) -> 
 
 
 def step_kinematics(state: State, action: str, step: float = 0.9, turn: float = 0.1) -> State:
-    """DESIGN kinematics without collisions: forward/backward 0.9 along the heading, turn 0.1."""
+    """The authors' step without collisions: forward/backward 0.9 along the heading, turn 0.1."""
     x, y, phi = state
     if action == "forward":
         return State(x - math.cos(phi) * step, y - math.sin(phi) * step, phi)

@@ -1,10 +1,10 @@
-"""The kinematic twin's step: the DESIGN kinematics, stopping at contact (pure numpy).
+"""The kinematic twin's step: the authors' kinematics, stopping at contact (pure numpy).
 
 :func:`kinematic_step` is the step of :class:`~sim_bullet.embodiment.KinematicTwin` (same
 geometry, step sizes and collisions as the arena); :data:`NOMINAL_STEP` and
 :data:`NOMINAL_TURN` are its step sizes.
 
-The twin applies the DESIGN kinematics exactly: forward / backward move ``step`` units along
+The twin applies the authors' kinematics exactly: forward / backward move ``step`` units along
 the heading (x -= cos(phi) d, y -= sin(phi) d), a turn changes phi by ``turn`` rad in place.
 Collisions are handled like the physical robot, whose wheels cannot slip sideways: a
 translation that would make the circular footprint overlap a wall or the table is cut short

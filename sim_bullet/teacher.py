@@ -17,7 +17,7 @@ few thousandths below 14, which must not send the turned robot backward into the
 :meth:`Teacher.action` advances it; :meth:`Teacher.fresh_action` and the module-level
 :func:`teacher_action` give a fresh episode's action without touching any state.
 
-See docs/arena.md for the reading of DESIGN.md section 3 behind every choice.
+See docs/arena.md for how each choice reads the authors' rules (docs/authors_simulator.md).
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ PICK_CONTROLLERS: tuple[str, ...] = ("auto", "actor_critic", "scripted")
 
 @dataclass(frozen=True)
 class TeacherConfig:
-    """Parameters of the teacher's behaviours (DESIGN.md section 3 defaults).
+    """Parameters of the teacher's behaviours (defaults: docs/authors_simulator.md).
 
     Parameters
     ----------
@@ -94,7 +94,7 @@ class TeacherConfig:
         the robot is in the pick zone (:meth:`Teacher.in_pick_zone`: front wall nearest,
         robot in the docking starts' box, target in view) once the episode has come within
         ``wall_margin`` of a wall, where 'go' turns (:attr:`Teacher.go_reached_wall`).
-        'leave_front' (DESIGN.md read literally, jump mode only): 'go' starts in the front
+        'leave_front' (the authors' rule read literally, jump mode only): 'go' starts in the front
         wall's region and ends when the front wall is no longer nearest. 'auto' (default): a
         recording resolves it to 'leave_front' in jump mode and 'pick_zone' in continue mode;
         a stand-alone :class:`Teacher` treats it as 'pick_zone'.

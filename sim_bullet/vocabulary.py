@@ -1,6 +1,6 @@
 """Shared vocabulary of the arena: actions, behaviours and the robot state.
 
-These names are the data contract with ``mirror_analysis`` (DESIGN.md section 2).
+These names are the data contract with ``mirror_analysis`` (docs/arena.md section 8).
 """
 
 from __future__ import annotations

@@ -296,3 +296,21 @@ def test_clear_empties_a_cache(cache, capsys):
     )
     assert cache_cmd.main(["clear", "--yes", "--cache-dir", str(root)]) == 0
     assert list(root.iterdir()) == []
+
+
+def test_compiled_loops_are_listed_kept_by_prune_and_removed_by_clear(tmp_path, capsys):
+    """The cache folder's ``numba/`` (the compiled training loops) is the cache's own."""
+    from mirror_analysis._cache_home import COMPILED_FOLDER
+
+    root = check_cache(tmp_path / "cache")
+    compiled = root / COMPILED_FOLDER / "model_0123"
+    compiled.mkdir(parents=True)
+    for name in ("kernels._hm_kernel-90.py311.nbi", "kernels._hm_kernel-90.py311.1.nbc"):
+        (compiled / name).write_bytes(b"x" * 10)
+    report = cache_cmd.info(root)
+    rows = pd.DataFrame(report["items"]).set_index("path")
+    assert rows.loc[COMPILED_FOLDER, ["kind", "status"]].tolist() == ["compiled", "current"]
+    assert rows.loc[COMPILED_FOLDER, "bytes"] == 20 and not rows.loc[COMPILED_FOLDER, "prune"]
+    assert cache_cmd.prune(root).empty and len(list(compiled.iterdir())) == 2
+    assert cache_cmd.main(["clear", "--yes", "--cache-dir", str(root)]) == 0
+    assert list(root.iterdir()) == []

@@ -135,6 +135,7 @@ def test_evaluate_holm_corrects_within_kinds_and_counts_claims_only():
     few = evaluate(claims, values[values["seed"] < 4]).set_index("claim")
     assert (few.loc[["a", "b", "c"], "result"] == "needs >= 6 seeds").all()
     assert few.loc["d", "result"] == "needs >= 5 seeds"
+    assert few["seeds_needed"].to_dict() == {"a": 6, "b": 6, "c": 6, "d": 5}
     nan = values.assign(value=np.where(values["claim"] == "a", np.nan, values["value"]))
     assert evaluate(claims, nan).set_index("claim").loc["a", "n"] == 0
     with pytest.raises(ValueError, match="not in the registry"):
@@ -151,3 +152,33 @@ def test_paper_to_code_lists_the_registry():
     doc = (Path(__file__).parents[1] / "docs" / "paper_to_code.md").read_text()
     block = doc.split("<!-- registry:start -->\n", 1)[1].split("\n<!-- registry:end -->", 1)[0]
     assert block == markdown()
+
+
+def test_each_row_says_which_way_its_estimate_points_and_untestable_families_say_so():
+    claims = [
+        Claim("up", "s", "q", "claim", "m"),
+        Claim("down", "s", "q", "claim", "m", null_value=0.5, bounds=(0.0, 1.0)),
+        Claim("none", "s", "q", "claim", "m", test="equivalence", margin=0.05),
+        Claim("big", "s", "q", "claim", "m", test="equivalence", margin=0.05),
+        Claim("empty", "s", "q", "claim", "m"),
+    ]
+    one_seed = pd.DataFrame(
+        {
+            "claim": ["up", "down", "none", "big", "empty"],
+            "seed": 0,
+            "value": [0.3, 0.2, -0.01, 0.4, np.nan],
+        }
+    )
+    out = evaluate(claims, one_seed).set_index("claim")
+    assert out["direction"].to_dict() == {
+        "up": "with the claim",
+        "down": "against the claim",
+        "none": "with the claim",  # inside the margin
+        "big": "against the claim",  # outside it
+        "empty": "undefined",
+    }
+    text = headline(out.reset_index())
+    assert text.startswith("With 1 seed none of the paper's 5 claims can be tested")
+    assert "needs >= 7 seeds" in text and "with the claim in 2 and against it in 2" in text
+    assert "testable claims" not in text  # never a count of passes out of nothing
+    assert Claim("z", "s", "q", "claim", "m").direction(0.0) == "undefined"

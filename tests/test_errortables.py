@@ -167,12 +167,16 @@ def test_worst_unit_agreement_counts_seeds_on_the_papers_unit():
 # -- plots ----------------------------------------------------------------------------------
 def test_error_table_plots(rng):
     _, conf = table1_error_tables(HAND, 50, rng)
-    assert len(plot_action_confusion(conf).axes) == 3
-    two = pd.concat([conf.assign(lesion="intact"), conf.assign(lesion="motor")])
-    assert len(plot_action_confusion(two, by="lesion").axes) == 6
+    assert len(plot_action_confusion(conf).axes) == 3 + 1  # and the shared colour bar
+    two = pd.concat([conf.assign(lesion="motor"), conf.assign(lesion="intact")])
+    fig = plot_action_confusion(two, by="lesion")
+    assert len(fig.axes) == 6 + 1
+    assert fig.axes[0].get_title().startswith("intact network")  # the intact row first
+    assert "share of the teacher's action" in fig.axes[-1].get_ylabel()
     _, rec = recognition_error_tables(_recognition(rng), 50, rng)
     fig = plot_recognition_errors(rec.assign(lesion="intact"))
-    assert isinstance(fig, Figure) and len(fig.axes) == 1
+    assert isinstance(fig, Figure) and len(fig.axes) == 1 + 1
+    assert "share of the behaviour's steps" in fig.axes[-1].get_ylabel()
     with pytest.raises(ValueError, match="lacks the column 'lesion'"):
         plot_recognition_errors(rec)
 
@@ -277,7 +281,55 @@ def test_table1_figure_draws_the_tables_interval():
     bars = next(c for c in ax.containers if hasattr(c, "lines") and c.lines[2])
     segments = bars.lines[2][0].get_segments()
     spans = [(seg[0][1], seg[1][1]) for seg in segments]
-    assert spans == pytest.approx([(200.0, 260.0), (533.0, 533.0), (20.0, 130.0)])
+    # the table's intervals as drawn; 'pick' has one seed: no bar at all (not a flat one)
+    want = [(200.0, 260.0), (20.0, 130.0)]
+    assert len(spans) == len(want)
+    for got, expected in zip(spans, want, strict=True):
+        assert got == pytest.approx(expected)
+    assert [c for c in ax.containers if hasattr(c, "lines")] == [bars]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "95 % interval over seeds" in labels and "paper's Table 1" in labels
+
+
+def test_table1_figure_of_one_seed_draws_no_interval():
+    from mirror_analysis.plots.table1 import plot_table1_readings, plot_table1_summary
+
+    summary = pd.DataFrame(
+        {
+            "behaviour": ["go", "pick", "lift"],
+            "mean": [50.0, 490.0, 0.0],
+            "ci_low": np.nan,
+            "ci_high": np.nan,
+            "n": 1,
+        }
+    )
+    ax = plot_table1_summary(summary).axes[0]
+    assert not [c for c in ax.containers if hasattr(c, "lines")]
+    assert "one seed: no interval" in ax.get_title() and "95 % CI" not in ax.get_title()
+    assert any(t.get_text() == "0" for t in ax.texts)  # a bar of no error is marked, not lost
+    counts = pd.DataFrame(
+        {
+            "reading": ["a", "a", "b", "b"],
+            "seed": 0,
+            "behaviour": ["go", "lift", "go", "lift"],
+            "errors": [30, 0, 40, 10],
+            "steps": 200,
+        }
+    )
+    ax = plot_table1_readings(counts, bounded=True).axes[0]
+    assert not [c for c in ax.containers if hasattr(c, "lines")]
+    assert "one seed: no interval" in ax.get_title()
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["a", "b", "paper's Table 1"]  # the dashed line is the paper's
+    three = pd.concat([counts.assign(seed=s, errors=counts["errors"] + 3 * s) for s in range(3)])
+    ax = plot_table1_readings(three, bounded=True).axes[0]
+    spans = [
+        (seg[0][1], seg[1][1])
+        for c in ax.containers
+        if hasattr(c, "lines") and c.lines[2]
+        for seg in c.lines[2][0].get_segments()
+    ]
+    assert spans and all(0.0 <= lo <= hi <= 1000.0 for lo, hi in spans)
 
 
 # -- the report section -----------------------------------------------------------------------
@@ -319,17 +371,16 @@ def test_probe_errors_section_tables_and_claim_values(tmp_path):
     table = pd.DataFrame(findings["probe_errors_table1"])
     assert table["behaviour"].tolist() == list(WORDS)
     assert (table["paper_errors"] == [PAPER_TABLE1[w][0] for w in WORDS]).all()
-    # the same numbers as the Table 1 section on the same steps: its interval of the error
-    # counts over seeds, rescaled to 1000 steps, and inside [0, 1000]
+    # the same numbers as the Table 1 section on the same steps: its interval over seeds of
+    # the errors per 1000 steps, inside [0, 1000]
     from analyses import table1
 
     steps = frames_steps[frames_steps["lesion"] == "intact"]
     t1 = table1.section(Report(tmp_path / "t1"), {"table1_steps": steps})
     ref = pd.DataFrame(t1["table1_errors"]).set_index("behaviour")
-    scale = 1000.0 / steps.groupby(["seed", "behaviour"]).size().iloc[0]
     got = table.set_index("behaviour")
     for col, ref_col in (("errors_per_1000", "mean"), ("ci_low", "ci_low"), ("ci_high", "ci_high")):
-        np.testing.assert_allclose(got[col], scale * ref.loc[got.index, ref_col])
+        np.testing.assert_allclose(got[col], ref.loc[got.index, ref_col])
     assert ((got["ci_low"] >= 0) & (got["ci_high"] <= 1000)).all()
     lesioned = pd.DataFrame(findings["probe_errors_lesions"])
     assert set(lesioned["lesion"]) == {"intact", "motor"}

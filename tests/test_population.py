@@ -362,7 +362,7 @@ def test_population_analyses_run_on_a_trained_network():
     assert isinstance(plot_decoding(dec, area="HM"), Figure)
     fig = plot_rdms(rdms)
     titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
-    assert titles == ["execution", "observation", "vision_only", "vision code (execution cells)"]
+    assert titles == ["execution", "observation", "vision only", "vision code (execution cells)"]
     assert len(plot_rdms(rdms, vision=None).axes) == 3 + 1  # three panels and a colour bar
     assert isinstance(plot_alignment(al), Figure)
 

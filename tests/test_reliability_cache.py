@@ -1,9 +1,8 @@
 """Fault cases of the cache and the report folder: nothing stale, damaged or foreign is used.
 
-Every test here failed on the code before the reliability issue: results were keyed by the
-configuration only (not by the content of the models and demonstrations they came from),
-result and model files carried no checksum, cached models were not checked, and a report
-could be written over any folder.
+Every test here would fail on a cache that keyed results by the configuration only (not by
+the content of the models and demonstrations they came from), kept no checksum of result and
+model files, did not check cached models, or let a report be written over any folder.
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ import pytest
 from conftest import tiny_reproduce_config
 
 import sim_bullet.demonstrations as demonstrations
-from analyses import common, pipeline, table1
+from analyses import cli_checks, common, pipeline, table1
 from analyses.common import ReproduceConfig
 from analyses.entries import Entry, cached_frame, cached_model
 from analyses.subjects import Subject
@@ -409,7 +408,7 @@ def test_summary_of_another_package_version_is_not_merged(warm_cache, tmp_path, 
     summary = json.loads((out / "summary.json").read_text())
     summary["package_version"] = "0.0.1"
     (out / "summary.json").write_text(json.dumps(summary))
-    with pytest.raises(ValueError, match=r"package_version '0\.0\.1'"):
+    with pytest.raises(ValueError, match=r"package version 0\.0\.1 \(now "):
         pipeline.run(cfg, out=out, only=["table1"], cache_dir=warm_cache, progress=False)
 
 
@@ -437,7 +436,7 @@ def test_readme_first_command_leaves_a_clone_clean(tmp_path, _isolated_cache):
         cwd=clone, check=True, capture_output=True, text=True,
     )  # fmt: skip
     assert status.stdout == ""
-    assert (clone / common.DEFAULT_OUT / "README.md").exists()
+    assert (clone / cli_checks.DEFAULT_OUT / "README.md").exists()
 
 
 # -- 9./10. bounded work and clear errors before any work --------------------------------------

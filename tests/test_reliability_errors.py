@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from conftest import tiny_network_config
 
+import mirror_analysis
 import sim_bullet
 from mirror_analysis import MirrorNetwork, NotFittedError
 from mirror_analysis.cli import main
@@ -387,3 +388,63 @@ def test_malformed_metadata_is_a_model_file_error(
     path = _rewrite(saved[model_class], tmp_path / "bad.npz", model_class, **{key: value})
     with pytest.raises(ModelFileError, match=f"^{re.escape(str(path))}.*{re.escape(expected)}"):
         model_class.load(path)
+
+
+# -- 7. messages a person can act on: the folder, the earlier report, the NWB file --------
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [(["reproduce", "--preset", "quick", "--out"], "--out"), (["export", "--nwb"], "--nwb")],
+)
+def test_an_output_folder_that_is_a_file_is_named_so(argv, flag, tmp_path, capsys, no_work):
+    path = tmp_path / "notadir.txt"
+    path.write_text("a file")
+    err = refused(capsys, [*argv, str(path), "--quiet"], f"{flag} {path}")
+    assert err.endswith("that path is a file; expected a folder"), err
+    assert "File exists" not in err and path.read_text() == "a file"
+
+
+def test_a_report_of_another_preset_names_both_presets(tmp_path, capsys, no_work):
+    out = tmp_path / "report"
+    out.mkdir()
+    earlier = {
+        "config": {"preset": "paper", "seeds": 10},
+        "config_hash": "0123456789abcdef",
+        "seeds": list(range(10)),
+        "package_version": "0.0.1",
+        "experiments": ["table1"],
+    }
+    (out / "summary.json").write_text(json.dumps(earlier))
+    err = refused(capsys, ["reproduce", "--preset", "quick", "--out", str(out), "--quiet"])
+    version = mirror_analysis.__version__
+    assert err.endswith(
+        f"--out {out} holds the report of another run: preset 'paper' (now 'quick'), "
+        f"seeds 0 .. 9 (now seed 0), package version 0.0.1 (now {version}); pass --overwrite "
+        "to replace it, or choose another --out"
+    ), err
+    assert "0123456789abcdef" not in err  # the presets say it; no hashes to compare by eye
+
+
+def test_an_existing_nwb_file_names_the_argument_in_the_api_and_the_flag_on_the_command_line(
+    tmp_path, capsys, no_work
+):
+    from analyses.export import file_name
+    from mirror_analysis.probing.formats.export import check_target
+
+    folder = tmp_path / "nwb"
+    folder.mkdir()
+    target = folder / file_name(0, "quick")
+    target.write_bytes(b"an earlier export")
+    with pytest.raises(FileExistsError) as info:
+        check_target(target, overwrite=False)
+    assert str(info.value) == f"{target} exists; pass overwrite=True to replace it"
+    err = refused(capsys, ["export", "--nwb", str(folder), "--preset", "quick", "--quiet"])
+    assert err.endswith(f"{target} exists; pass --overwrite to replace it"), err
+    assert "overwrite=True" not in err and target.read_bytes() == b"an earlier export"
+
+
+def test_a_usage_error_is_one_line_without_the_usage_dump(capsys):
+    err = refused(capsys, ["reproduce", "--seeds", "two"])
+    assert err == (
+        "mirror-analysis reproduce: error: argument --seeds: invalid int value: 'two' "
+        "(see 'mirror-analysis reproduce --help')"
+    )

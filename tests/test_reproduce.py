@@ -14,6 +14,7 @@ from conftest import tiny_reproduce_config
 from analyses import common, pipeline, table1
 from analyses.common import CacheVersionError, ReproduceConfig, reproduce_config
 from analyses.engines import run_seeds
+from analyses.subjects import STAGE_TITLES
 from mirror_analysis.probing.probes import CONDITIONS
 from mirror_analysis.probing.units.classes import CLASSES
 
@@ -77,7 +78,17 @@ def test_quick_preset_end_to_end_writes_the_whole_report(tmp_path, _isolated_cac
     # one seed cannot reach the first Holm step of any family: every row says so
     assert set(claims["result"]) == {"needs >= 9 seeds"}
     assert set(checks["result"]) == set(analogies["result"]) == {"needs >= 7 seeds"}
-    assert "0 of 0 testable claims of the paper hold" in (out / "claims.md").read_text()
+    text = (out / "claims.md").read_text()
+    assert "none of the paper's 15 claims can be tested" in text
+    assert "testable claims of the paper hold" not in text
+    # one seed: each row says which way its estimate points and what its test needs ...
+    assert set(claims["direction"]) <= {"with the claim", "against the claim"}
+    assert set(claims["seeds_needed"]) == {9} and set(checks["seeds_needed"]) == {7}
+    # ... and shows no p-value or empty interval (the CSV keeps every column)
+    shown = next(line for line in text.splitlines() if line.startswith("| claim |"))
+    for hidden in ("p_value", "p_holm", "ci_low", "ci_high"):
+        assert hidden not in shown, hidden
+    assert "direction" in shown and "seeds_needed" in shown
     defined = claims["p_value"].notna()
     assert defined.sum() >= 10 and claims.loc[defined, "p_value"].between(0, 1).all()
     assert claims["p_holm"].isna().all()  # untestable rows are not in a Holm family
@@ -113,7 +124,7 @@ def test_export_command_writes_one_nwb_file_per_seed(tmp_path, _isolated_cache, 
     capsys.readouterr()
     assert main([*argv, "--quiet"]) == 2  # refused before any work, file untouched
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "exists; pass overwrite=True (--overwrite)" in err
+    assert err.count("\n") == 1 and "exists; pass --overwrite to replace it" in err
     assert path.stat().st_mtime_ns == before
     assert main([*argv, "--quiet", "--overwrite"]) == 0
 
@@ -135,15 +146,20 @@ def check_report(out: Path, summary: dict) -> None:
     t1 = pd.read_csv(out / "tables" / "table1_errors.csv")
     assert list(t1.columns) == ["behaviour", "mean", "ci_low", "ci_high", "sd", "n"]
     assert set(t1["behaviour"]) == {"go", "pick", "lift"}
-    assert t1["mean"].between(0, summary["config"]["table1_steps"]).all()
+    assert t1["mean"].between(0, 1000).all()  # errors per 1000 steps, the paper's unit
     acc = pd.read_csv(out / "tables" / "recognition_accuracy.csv")
     assert acc["mean"].between(0, 1).all() and acc["mean"].notna().all()
     loop = pd.read_csv(out / "tables" / "closed_loop_success.csv")
     assert loop["mean_success"].between(0, 1).all()
     meta = json.loads((out / "summary.json").read_text())
-    assert meta["config_hash"] == summary["config_hash"] and "pybullet" in meta["versions"]
-    assert all(math.isfinite(v) for v in meta["stage_seconds_summed_over_seeds"].values())
-    assert "Table 1" in (out / "README.md").read_text()
+    run_ = meta["runs"][-1]
+    assert meta["config_hash"] == summary["config_hash"] and "pybullet" in run_["versions"]
+    assert all(math.isfinite(v) for v in run_["stage_seconds_summed_over_seeds"].values())
+    index = (out / "README.md").read_text()
+    assert "Table 1" in index
+    # the report opens with what the run found, and ends with how it was made
+    assert index.splitlines()[2] == "## What this run found"
+    assert index.rstrip().splitlines()[-1].startswith("Package versions of the last run")
 
 
 def test_tiny_run_end_to_end_then_from_cache(tmp_path):
@@ -156,8 +172,10 @@ def test_tiny_run_end_to_end_then_from_cache(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in cache.rglob("*") if p.is_file()} == files
     same = json.dumps(second["results"], sort_keys=True, default=str)
     assert same == json.dumps(first["results"], sort_keys=True, default=str)
-    stages = second["stage_seconds_summed_over_seeds"]
-    assert stages["train hierarchy HM area"] + stages["train hierarchy SOM area"] < 2.0
+    stages = second["runs"][-1]["stage_seconds_summed_over_seeds"]
+    assert len(second["runs"]) == 2  # the first run's provenance is kept beside the second's
+    trained = (f"train {STAGE_TITLES[k]}" for k in ("hierarchy-hm", "hierarchy"))
+    assert sum(stages[name] for name in trained) < 2.0
     # one experiment alone, through its script's run(); the earlier sections stay indexed
     alone = table1.run(cfg, out=out, cache_dir=cache, progress=False)
     errors = [json.dumps(r["results"]["table1_errors"], default=str) for r in (alone, first)]
@@ -218,7 +236,7 @@ def test_one_seed_on_two_cores_is_bit_identical_to_the_serial_run(tmp_path):
     }
     assert len(sha["a"]) == 4 and sha["a"] == sha["b"]  # every model file, byte for byte
     stages = set(both[0]["timings"]["stage"])
-    assert {f"train {t}" for t in pipeline.MODEL_TITLES.values()} <= stages
+    assert {f"train {t}" for t in STAGE_TITLES.values()} <= stages
 
 
 def test_reproduce_on_a_dask_scheduler_address_gives_the_bits_of_joblib(tmp_path):
@@ -238,7 +256,7 @@ def test_reproduce_on_a_dask_scheduler_address_gives_the_bits_of_joblib(tmp_path
             scheduler=cluster.scheduler_address,  # the --scheduler path: an address
             progress=False,
         )
-    assert (joblib["engine"], dask["engine"]) == ("joblib", "dask")
+    assert (joblib["runs"][-1]["engine"], dask["runs"][-1]["engine"]) == ("joblib", "dask")
     tables = {
         name: sorted((tmp_path / name / "tables").glob("*.csv")) for name in ("joblib", "dask")
     }
@@ -312,7 +330,8 @@ def test_claims_table_tests_the_registry_of_the_sections_that_ran(tmp_path):
     few = [r for r in rows if r["seed"] < 2]
     pipeline.claims_section(report, {"claim_values_probe_units": few}, np.random.default_rng(0))
     text = (tmp_path / "r" / "claims.md").read_text()
-    assert "0 of 0 testable claims" in text and "needs >= 6 seeds" in text
+    assert "With 2 seeds none of the paper's 3 claims can be tested" in text
+    assert "needs >= 6 seeds" in text and "p_value" not in text
     with pytest.raises(ValueError, match="no probing section reported claim values"):
         pipeline.claims_section(report, {"other": 1}, np.random.default_rng(0))
 
@@ -332,10 +351,13 @@ def test_a_later_run_keeps_the_sections_of_an_earlier_one_of_the_same_configurat
         "results": {"b": 2},
         "inputs": {"0": {"hierarchy": "k1", "teacher": "t"}},
         "files": {"probe_units": ["probe_units.md"]},
+        "runs": [{"command": "mirror-analysis probe"}],
     }
     merged, stale = pipeline.merge_earlier(earlier, now, tmp_path)
     assert merged["experiments"] == ["table1", "probe_units"] and stale == []
     assert merged["results"] == {"a": 1, "b": 2}
+    # an earlier report without runs of its own gives one run whose command is not known
+    assert [r["command"] for r in merged["runs"]] == ["not recorded", "mirror-analysis probe"]
     assert set(merged["files"]) == {"table1", "probe_units"}
     for change in ({"config_hash": "other"}, {"package_version": "2"}, {"seeds": [0, 1]}):
         other, stale = pipeline.merge_earlier(earlier, {**now, **change}, tmp_path)

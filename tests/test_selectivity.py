@@ -354,13 +354,13 @@ def test_maps_and_claims_on_a_trained_network_are_deterministic(trained):
     sel = unit_selectivity(rec, "HM")
     assert len(sel) == 144 * 3 * 2 and sel["preference_index"].between(0, 1).all()
     fig = plot_preference_map(sel, label="behaviour")
-    assert isinstance(fig, Figure) and len(fig.axes) == 3
+    assert isinstance(fig, Figure) and len(fig.axes) == 3 + 1  # a panel per condition, the key
     fig = plot_eta_map(sel, label="action")
-    assert fig._suptitle.get_text() == "eta_squared by action (episode x action means)"
+    assert fig._suptitle.get_text() == "eta squared of action (episode x action means)"
     assert len(fig.axes) == 3 + 1  # a panel per condition and the colour bar
     prefs = som_preferences(rec, "execution")
     fig = plot_preference_map(prefs, label="action")
-    assert isinstance(fig, Figure) and len(fig.axes) == 1
+    assert isinstance(fig, Figure) and len(fig.axes) == 1 + 1
 
 
 # -- bad input ----------------------------------------------------------------------------

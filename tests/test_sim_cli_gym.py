@@ -38,12 +38,59 @@ def test_demonstrate_writes_parquet(tmp_path: Path, _isolated_cache: Path) -> No
 
 
 def test_demonstrate_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert (
-        main(["--steps", "0", "--out", str(tmp_path / "x.parquet"), "--quiet", "--no-cache"]) == 2
+    out = tmp_path / "x.parquet"
+    for argv, named in (
+        (["--steps", "0"], "argument --steps: 0; expected an integer >= 1"),
+        (["--seed", "-2"], "argument --seed: -2; expected an integer >= 0"),
+        (["--workers", "two"], "argument --workers: invalid int value: 'two'"),
+        (["--mode", "teleport"], "argument --mode: invalid choice: 'teleport'"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            main([*argv, "--out", str(out), "--quiet", "--no-cache"])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and err.count("\n") == 1, err
+        assert named in err and "n_steps" not in err  # the flag, not the Python argument
+    assert not out.exists()
+
+
+#: Import sim_bullet, connect two arenas and record a few steps in a fresh interpreter; with
+#: ``sys.stdout`` replaced by a StringIO as a notebook kernel does (no file descriptor),
+#: when ``as_kernel``.
+_QUIET = """
+import io, sys
+if sys.argv[1] == "kernel":
+    sys.stdout = io.StringIO()
+import sim_bullet
+sim_bullet.Arena().close()
+with sim_bullet.Arena() as arena:
+    arena.reset(sim_bullet.State(20.0, 0.0, 0.0))
+    arena.apply("forward")
+sys.__stdout__.write("done\\n")
+"""
+
+
+@pytest.mark.parametrize("mode", ["pipe", "kernel"])
+def test_pybullet_prints_no_banner(mode: str) -> None:
+    """Neither "pybullet build time: ..." (fd 2, at import) nor "argv[0]=" (fd 1, at each
+    connection) reaches the output, whatever ``sys.stdout`` is."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", _QUIET, mode], capture_output=True, text=True, timeout=120
     )
-    assert "n_steps" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["--mode", "teleport"])
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "done\n" and done.stderr == ""
+
+
+def test_progress_bars_are_text_bars_in_a_notebook_too() -> None:
+    """``tqdm.auto`` in a Jupyter kernel without ipywidgets warns (TqdmWarning: IProgress not
+    found); the bars are plain tqdm on standard error."""
+    import tqdm.std
+
+    from mirror_analysis import progress
+
+    assert progress.tqdm is tqdm.std.tqdm
 
 
 def test_gym_env_passes_check_env() -> None:

@@ -452,7 +452,7 @@ def test_teacher_config_validation() -> None:
 
 @pytest.mark.slow
 def test_docking_success_200_starts_in_pybullet(teacher: Teacher) -> None:
-    """The issue's figure: >= 90 % docked from 200 of the authors' docking starts."""
+    """The teacher docks from >= 90 % of 200 of the authors' docking starts."""
     from sim_bullet.docking_evaluation import evaluate_docking
 
     res = evaluate_docking(teacher.docking, n=200, seed=1, backend="bullet")

@@ -689,7 +689,8 @@ def test_dose_response_figure_draws_the_mean_over_seeds():
     ]
     fig = plot_dose_response(pd.DataFrame(rows), value="rate")
     (ax,) = fig.axes
-    lines = {line.get_label(): line for line in ax.lines if not line.get_label().startswith("_")}
-    np.testing.assert_allclose(lines["canonical"].get_ydata(), [0.1, 0.4, 0.7])
-    np.testing.assert_allclose(lines["mirror"].get_ydata(), [0.1, 0.1, 0.1])
-    assert ax.get_legend() is not None
+    canonical, mirror = (line for line in ax.lines if line.get_linestyle() == "-")
+    np.testing.assert_allclose(canonical.get_ydata(), [0.1, 0.4, 0.7])
+    np.testing.assert_allclose(mirror.get_ydata(), [0.1, 0.1, 0.1])
+    names = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert names[:2] == ["canonical units of a motor field", "visual mirror units, size-matched"]

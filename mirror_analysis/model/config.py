@@ -71,7 +71,7 @@ class CodeConfig:
 
 @dataclass(frozen=True)
 class HMConfig:
-    """The HM area (paper 2.2; DESIGN.md section 5)."""
+    """The HM area (paper 2.2; docs/paper_to_code.md)."""
 
     n_rows: int = 32
     n_cols: int = 32
@@ -109,7 +109,7 @@ class HMConfig:
 
 @dataclass(frozen=True)
 class SOMConfig:
-    """The SOM area (paper 2.3; DESIGN.md section 6).
+    """The SOM area (paper 2.3; docs/paper_to_code.md).
 
     ``sigma_knots`` are (fraction of training, sigma) pairs of a piecewise-linear schedule.
     ``neighbourhood_cutoff`` truncates the Gaussian neighbourhood where it falls below that

@@ -1,6 +1,6 @@
 """Demonstration tables as training codes: checked whole, then encoded a chunk at a time.
 
-A demonstration table (DESIGN.md section 2: ``vision_x, vision_y, vision_phi, action,
+A demonstration table (docs/arena.md section 8: ``vision_x, vision_y, vision_phi, action,
 behaviour`` and optionally ``direction_change``) is checked row by row before any training
 (:func:`check_demonstrations`) and reaches the layers as :class:`TrainingCodes`, the codes of
 its rows, through a :class:`CodeStream` that encodes only the rows a chunk of training needs.

@@ -30,7 +30,7 @@ def _seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence
 def sleep_blob_points(
     rng: np.random.Generator, n: int, n_rows: int, n_cols: int, n_draws: int, sigma: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Draw the points of ``n`` sleep-code blobs, before truncation to units (DESIGN.md 5).
+    """Draw the points of ``n`` sleep-code blobs, before truncation (docs/authors_simulator.md).
 
     Each blob, as in the authors' simulator: a centre ``c`` uniform on the sheet
     ``[0, n_rows) x [0, n_cols)``, an angle ``a`` uniform in ``[0, 2 pi)``, then ``n_draws``
@@ -257,7 +257,7 @@ class HMArea:
         return r, z_tilde
 
     def sleep_code(self, rng: np.random.Generator) -> np.ndarray:
-        """A binary topographic random code r^s (DESIGN.md section 5), ``(n_hidden,)``."""
+        """A binary topographic random code r^s (docs/paper_to_code.md, item 3), ``(n_hidden,)``."""
         c = self.config
         idx = sleep_code_indices(rng, 1, c.n_rows, c.n_cols, c.n_sleep_draws, c.sleep_sigma)[0]
         return self._dense_sleep_code(idx)

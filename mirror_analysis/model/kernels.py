@@ -22,6 +22,9 @@ same way.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numba
 import numpy as np
 from llvmlite import ir
@@ -29,12 +32,25 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from mirror_analysis._cache_home import numba_cache
+
 #: Rows of ``W_bu`` whose sleep-phase net inputs, transfers and updates go block by block:
 #: the processor then works on the next row while one row's sum or ``exp`` finishes.
 _HM_BLOCK = 16
 
 #: ``fastmath`` without reassociation: floating-point sums keep their written order.
 _IN_ORDER = {"nnan", "ninf", "nsz", "arcp", "contract", "afn"}
+
+
+def _compiled(fastmath: bool | set[str]) -> Callable[[Callable[..., Any]], Any]:
+    """``numba.njit`` of a loop, its machine code cached in the cache folder's ``numba/``
+    (:func:`mirror_analysis._cache_home.numba_cache`), never inside the installed package."""
+
+    def decorate(fn: Callable[..., Any]) -> Any:
+        with numba_cache() as cache:
+            return numba.njit(fastmath=fastmath, boundscheck=False, nogil=True, cache=cache)(fn)
+
+    return decorate
 
 
 @intrinsic
@@ -62,7 +78,7 @@ def _add_square(typingctx, total, e):
     return sig, codegen
 
 
-@numba.njit(fastmath=_IN_ORDER, boundscheck=False, nogil=True, cache=True)
+@_compiled(fastmath=_IN_ORDER)
 def _sleep_input(W_td, i, units, n_units, sv):
     # z^s_i = sum_k W_td[i, u_k] sv over the sleep code's units, in the code's order
     s = W_td.dtype.type(0.0)
@@ -71,7 +87,7 @@ def _sleep_input(W_td, i, units, n_units, sv):
     return s
 
 
-@numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
+@_compiled(fastmath=True)
 def _hm_kernel(W_bu, W_td, Z, idx, scale, codes, sv, beta, n_sparse, eta, eps, decay, err):
     # Two passes over the weights per sample instead of five. Wake: a row of W_td is
     # updated as soon as its reconstruction error is known, and, while it is in cache,
@@ -188,7 +204,7 @@ def hm_train_chunk(
 
 # The SOM's per-unit loops are functions of their own: the compiler vectorises each by
 # itself, so each distance gets the same partial sums wherever it is computed.
-@numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
+@_compiled(fastmath=True)
 def _distances(W, x, out, fresh, t):
     # out[k] = |w_k - x|^2 for the units whose distance to sample t is not known yet
     n, m = W.shape
@@ -201,7 +217,7 @@ def _distances(W, x, out, fresh, t):
             out[k] = s
 
 
-@numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
+@_compiled(fastmath=True)
 def _update(W, k, x, h, tiny):
     # w_k += h (x - w_k), subnormal results flushed to zero
     zero = W.dtype.type(0.0)
@@ -210,7 +226,7 @@ def _update(W, k, x, h, tiny):
         W[k, j] = v if abs(v) >= tiny else zero
 
 
-@numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
+@_compiled(fastmath=True)
 def _update_distance(W, k, x, h, tiny, x_next):
     # _update, then the updated unit's squared distance to x_next, in one loop
     zero = W.dtype.type(0.0)
@@ -224,7 +240,7 @@ def _update_distance(W, k, x, h, tiny, x_next):
     return s
 
 
-@numba.njit(fastmath=True, boundscheck=False, nogil=True, cache=True)
+@_compiled(fastmath=True)
 def _som_kernel(W, I, idx, sigmas, alpha, n_cols, log_cutoff, winners):
     # One pass over the weights per sample: a unit updated for sample t gives its distance
     # to sample t + 1 in the same loop (``fresh``), so the distance pass reads only the

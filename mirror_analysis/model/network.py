@@ -2,7 +2,7 @@
 
 Training (paper 2.2-2.4): the HM area first, by wake-sleep on ``z = [vision, motor]``; then
 the SOM area on ``i = [language, r]`` with ``r`` the trained HM's response to the same ``z``.
-Tests (DESIGN.md section 7):
+Tests (paper 2.4; docs/paper_to_code.md, section 2.4):
 
 - :meth:`MirrorNetwork.recognise` (language omitted): ``r = f(W_bu [vision, motor])``; the
   SOM winner of ``[0, r]``; the winner's language weights (the formal top-down weights);
@@ -88,7 +88,7 @@ class MirrorNetwork:
 
     # -- data ----------------------------------------------------------------------------
     def encode_demonstrations(self, data: pd.DataFrame) -> TrainingCodes:
-        """Encode a demonstration table (DESIGN.md section 2) into training codes.
+        """Encode a demonstration table (docs/arena.md section 8) into training codes.
 
         Uses the vision-frame columns ``vision_x, vision_y, vision_phi``, ``action``,
         ``behaviour`` (the word) and, if present, ``direction_change`` for the 5x boost.

@@ -2,7 +2,7 @@
 
 Every test of the network, every probe, stimulation and lesion runs through these two
 functions (``MirrorNetwork.recognise`` and ``MirrorNetwork.perform`` call them); nothing else
-in the package computes a pass (DESIGN.md section 7).
+in the package computes a pass (docs/architecture.md).
 
 A pass is a sequence of named *stages* (:data:`RECOGNITION_STAGES`,
 :data:`PERFORMANCE_STAGES`), the sites of :mod:`mirror_analysis.model.perturb`, plus the SOM

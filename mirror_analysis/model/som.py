@@ -35,7 +35,7 @@ class SigmaSchedule:
     """A piecewise-linear neighbourhood-width schedule over the course of training.
 
     ``knots`` are ``(fraction, sigma)`` pairs with fractions rising from 0 to 1. The
-    default (DESIGN.md section 6) reads the paper's sentence as 12 -> 1 over the first
+    default (docs/paper_to_code.md, item 9) reads the paper's sentence as 12 -> 1 over the first
     10 % of the steps, then 1 -> 0.01.
     """
 

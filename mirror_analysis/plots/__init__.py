@@ -1,6 +1,7 @@
 """Figures: the paper's (Fig. 3-6, Table 1) in :mod:`.paper`; the probing toolkit's
 in :mod:`.units`, :mod:`.maps`, :mod:`.population`, :mod:`.stimulation`, :mod:`.lesions`
-and :mod:`.views`.
+and :mod:`.views`; intervals over seeds as every figure draws them (the report's bounded
+method, none for one seed) in :mod:`.intervals`.
 
 Every function returns a :class:`matplotlib.figure.Figure` and never shows it; the caller
 chooses the backend (scripts and tests use Agg). :func:`save_figure` writes a PNG
@@ -10,6 +11,13 @@ long-form table as ``data=`` (seaborn style) and live in one module per analysis
 
 from __future__ import annotations
 
+from mirror_analysis.plots.intervals import (
+    draw_band,
+    draw_errorbars,
+    interval_note,
+    mean_note,
+    seed_intervals,
+)
 from mirror_analysis.plots.lesions import (
     plot_ablation_curves,
     plot_action_confusion,
@@ -63,6 +71,10 @@ __all__ = [
     "BEHAVIOUR_COLOURS",
     "CLASS_COLOURS",
     "CMAP",
+    "draw_band",
+    "draw_errorbars",
+    "interval_note",
+    "mean_note",
     "motor_fields",
     "plot_ablation_curves",
     "plot_action_confusion",
@@ -95,5 +107,6 @@ __all__ = [
     "plot_tuning_curves",
     "recognition_heatmap",
     "save_figure",
+    "seed_intervals",
     "sheet",
 ]

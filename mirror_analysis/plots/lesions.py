@@ -2,7 +2,10 @@
 
 Each function takes its long-form table as ``data`` (seaborn style), returns a
 :class:`matplotlib.figure.Figure` and never shows it. With a ``seed`` column, seeds are the
-subjects: lines are means over seeds and intervals are Student-t intervals over seeds.
+subjects: lines are means over seeds and intervals are the report's 95 % intervals over
+seeds (:mod:`mirror_analysis.plots.intervals`: Student-t, on the logit scale of the range
+for the raw scores, errors per 1000 steps in [0, 1000] and accuracies in [0, 1]); one seed
+has no interval.
 """
 
 from __future__ import annotations
@@ -17,13 +20,22 @@ from matplotlib.figure import Figure
 
 from mirror_analysis._validation import check_table
 from mirror_analysis.model.encoding import ACTIONS, WORDS
+from mirror_analysis.plots.intervals import draw_errorbars, seed_intervals
 from mirror_analysis.plots.paper import CMAP, recognition_heatmap
 from mirror_analysis.probing.lesions.scoring import METRICS, TESTS
-from mirror_analysis.stats.summary import summarise
 
 LABELS = {
     "performance": "Table 1 errors per 1000 steps",
     "recognition": "recognition accuracy",
+}
+#: The range of each test's raw score (its interval is taken on the logit scale of it).
+BOUNDS = {"performance": (0.0, 1000.0), "recognition": (0.0, 1.0)}
+#: The lesioned sets in words.
+LESION_LABELS = {
+    "motor_rf": "motor RFs (every unit in a motor unit's field)",
+    "canonical": "canonical units",
+    "mirror": "mirror units",
+    "intact": "intact network",
 }
 
 
@@ -81,8 +93,17 @@ def plot_ablation_curves(
         rnd = part[part["order"] == random]
         if len(rnd):
             band = rnd.groupby("fraction")["value"].agg(["min", "max", "mean"]).reset_index()
-            ax.fill_between(band["fraction"], band["min"], band["max"], color="0.8", lw=0)
-            ax.plot(band["fraction"], band["mean"], color="0.45", lw=2, label=f"{random} orders")
+            ax.fill_between(
+                band["fraction"],
+                band["min"],
+                band["max"],
+                color="0.8",
+                lw=0,
+                label=f"{random} orders: range over orders and seeds",
+            )
+            ax.plot(
+                band["fraction"], band["mean"], color="0.45", lw=2, label=f"{random} orders: mean"
+            )
         lines = part[part["order"] != random]
         if len(lines):
             mean = lines.groupby(["order", "fraction"], sort=False)["value"].mean().reset_index()
@@ -101,8 +122,29 @@ def plot_ablation_curves(
         ax.set_xlabel("fraction of HM units ablated")
         ax.set_xlim(0, 1)
         _label_panel(ax, test, behaviour)
-    fig.tight_layout()
+    _one_legend(fig, axes[0])
     return fig
+
+
+def _one_legend(fig: Figure, axes: Any, title: str | None = None) -> None:
+    """The panels' legends as one legend below the figure (every entry once)."""
+    entries: dict[str, Any] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    fig.tight_layout(rect=(0, 0.1 + 0.03 * (len(entries) // 4), 1, 1))
+    fig.legend(
+        list(entries.values()),
+        list(entries),
+        loc="lower center",
+        ncol=min(4, len(entries)),
+        fontsize=7,
+        frameon=False,
+        title=title,
+        title_fontsize=7,
+    )
 
 
 def _label_panel(ax: Any, test: str, behaviour: str) -> None:
@@ -110,7 +152,8 @@ def _label_panel(ax: Any, test: str, behaviour: str) -> None:
     ax.set_ylabel(LABELS[test])
     if METRICS[test] == "accuracy":
         ax.set_ylim(0, 1.02)
-    ax.set_title(f"{test} ({behaviour})", fontsize=9)
+    which = "every behaviour" if behaviour == "all" else f"'{behaviour}'"
+    ax.set_title(f"{test} ({which})", fontsize=9)
     ax.legend(fontsize=7, loc="best")
 
 
@@ -135,7 +178,8 @@ def plot_class_lesions(
     Returns
     -------
     matplotlib.figure.Figure
-        Bars: mean over seeds with 95 % t intervals; dashed line: the intact network.
+        Bars: mean over seeds with the 95 % interval over seeds on the logit scale of the
+        score's range (:data:`BOUNDS`; none for one seed); dashed line: the intact network.
     """
     frame = _with_seed(check_table(data, ["kind", "lesion", "test", "behaviour", "value"]))
     frame = frame[frame["behaviour"] == behaviour]
@@ -143,7 +187,14 @@ def plot_class_lesions(
         raise ValueError(f"data has no rows of behaviour {behaviour!r}")
     per_seed = frame.groupby(["seed", "kind", "lesion", "test"], sort=False)["value"].mean()
     per_seed = per_seed.reset_index()
-    summary = summarise(per_seed, "value", ["test", "kind", "lesion"])
+    summary = pd.concat(
+        [
+            seed_intervals(part, "value", ["test", "kind", "lesion"], BOUNDS.get(test))
+            for test, part in per_seed.groupby("test", sort=False)
+        ],
+        ignore_index=True,
+    )
+    n_seeds = int(per_seed["seed"].nunique())
     lesions = [x for x in dict.fromkeys(frame.loc[frame["kind"] == "class", "lesion"])]
     kinds = [k for k in ("class", "random") if k in set(frame["kind"])]
     tests = [t for t in TESTS if t in set(frame["test"])]
@@ -161,11 +212,11 @@ def plot_class_lesions(
             rows = part[part["kind"] == kind].set_index("lesion").reindex(lesions)
             x = np.arange(len(lesions)) + (j - (len(kinds) - 1) / 2) * width
             mean = rows["mean"].to_numpy(float)
-            low = (rows["mean"] - rows["ci_low"]).fillna(0.0).to_numpy(float)
-            high = (rows["ci_high"] - rows["mean"]).fillna(0.0).to_numpy(float)
-            label = "class lesion" if kind == "class" else "size-matched random"
+            label = "the whole set lesioned" if kind == "class" else "size-matched random sets"
             ax.bar(x, mean, width=width, color=colours[kind], label=label)
-            ax.errorbar(x, mean, yerr=[low, high], fmt="none", ecolor="k", capsize=3)
+            bars = draw_errorbars(ax, x, mean, rows["ci_low"], rows["ci_high"], capsize=3)
+            if bars is not None and j == 0:
+                bars.set_label(f"95 % interval over {n_seeds} seeds")
         intact = part[part["kind"] == "intact"]
         if len(intact):
             ax.axhline(
@@ -173,9 +224,15 @@ def plot_class_lesions(
             )
         _chance_lines(ax, chance, test, behaviour, ":")
         ax.set_xticks(np.arange(len(lesions)))
-        ax.set_xticklabels(lesions, rotation=20, fontsize=8)
+        ax.set_xticklabels(
+            [LESION_LABELS.get(str(x), str(x)).replace(" (", "\n(") for x in lesions],
+            fontsize=7,
+        )
+        ax.set_xlabel("lesioned set", fontsize=8)
         _label_panel(ax, test, behaviour)
-    fig.tight_layout()
+    if n_seeds < 2:
+        fig.suptitle("one seed: no interval", fontsize=9)
+    _one_legend(fig, axes[0])
     return fig
 
 
@@ -220,7 +277,8 @@ def plot_dissociation(data: pd.DataFrame) -> Figure:
     ).dropna(subset=["deficit"])
     long["test"] = long["test"].str.replace("_deficit", "", regex=False)
     per_seed = long.groupby(["seed", "kind", "lesion", "test"], sort=False)["deficit"].mean()
-    summary = summarise(per_seed.reset_index(), "deficit", ["lesion", "kind", "test"])
+    summary = seed_intervals(per_seed.reset_index(), "deficit", ["lesion", "kind", "test"])
+    n_seeds = int(long["seed"].nunique())
     fig, axes = plt.subplots(
         1, len(lesions), figsize=(3.3 * len(lesions) + 0.6, 3.6), squeeze=False, sharey=True
     )
@@ -232,25 +290,21 @@ def plot_dissociation(data: pd.DataFrame) -> Figure:
             if rows["mean"].isna().all():
                 continue
             mean = rows["mean"].to_numpy(float)
-            low = (rows["mean"] - rows["ci_low"]).fillna(0.0).to_numpy(float)
-            high = (rows["ci_high"] - rows["mean"]).fillna(0.0).to_numpy(float)
-            ax.errorbar(
-                x,
-                mean,
-                yerr=[low, high],
-                color=colour,
-                ls=style,
-                marker=marker,
-                capsize=3,
-                label=label,
-            )
-        ax.axhline(0.0, color="tab:blue", lw=0.8, ls="--")
-        ax.axhline(1.0, color="k", lw=0.8, ls=":")
+            ax.plot(x, mean, color=colour, ls=style, marker=marker, label=label)
+            draw_errorbars(ax, x, mean, rows["ci_low"], rows["ci_high"], ecolor=colour, capsize=3)
+        ax.axhline(0.0, color="tab:blue", lw=0.8, ls="--", label="0: intact")
+        ax.axhline(1.0, color="k", lw=0.8, ls=":", label="1: chance")
         ax.set_xticks(x)
         ax.set_xticklabels(list(TESTS))
         ax.set_xlim(-0.4, len(TESTS) - 0.6)
-        ax.set_title(str(lesion), fontsize=9)
+        ax.set_title(LESION_LABELS.get(str(lesion), str(lesion)), fontsize=8)
     axes[0][0].set_ylabel("deficit (0 intact, 1 chance)")
+    fig.suptitle(
+        "one seed: no interval"
+        if n_seeds < 2
+        else f"mean over {n_seeds} seeds, error bars: 95 % Student-t interval",
+        fontsize=9,
+    )
     legend: dict[str, Any] = {}
     for ax in axes[0]:
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -302,6 +356,18 @@ def plot_field_lesions(data: pd.DataFrame, *, value: str = "deficit") -> Figure:
     return fig
 
 
+def _groups(frame: pd.DataFrame, by: str | None) -> list:
+    """The values of ``by`` in order of appearance, the intact network first."""
+    if by is None:
+        return [None]
+    values = list(dict.fromkeys(frame[by]))
+    return sorted(values, key=lambda v: v != "intact")
+
+
+def _group_title(group: Any) -> str:
+    return "" if group is None else LESION_LABELS.get(str(group), str(group)).split(" (")[0]
+
+
 def plot_action_confusion(
     data: pd.DataFrame, *, value: str = "rate", by: str | None = None
 ) -> Figure:
@@ -311,23 +377,26 @@ def plot_action_confusion(
     :func:`~mirror_analysis.reproduction.error_tables.table1_error_tables`) output; cells are means
     over
     any other rows (seeds). ``value`` is ``'rate'`` (each teacher row sums to 1) or
-    ``'per_1000'``/``'count'``. With ``by`` (e.g. ``'lesion'``), one row of maps per value.
+    ``'per_1000'``/``'count'``. With ``by`` (e.g. ``'lesion'``), one row of maps per value,
+    the intact network first. Rows of an action the teacher never takes in a behaviour are
+    blank; one colour bar serves every map.
     """
     frame = check_table(data, ["behaviour", "teacher_action", "student_action", value])
     if by is not None and by not in frame.columns:
         raise ValueError(f"data lacks the column {by!r}; it has {list(frame.columns)}")
     behaviours = [w for w in WORDS if w in set(frame["behaviour"])]
-    groups = list(dict.fromkeys(frame[by])) if by is not None else [None]
+    groups = _groups(frame, by)
     fig, axes = plt.subplots(
         len(groups),
         len(behaviours),
-        figsize=(3.3 * len(behaviours), 3.1 * len(groups)),
+        figsize=(2.9 * len(behaviours) + 1.0, 2.7 * len(groups) + 0.3),
         squeeze=False,
     )
     vmax = 1.0 if value == "rate" else float(np.nanmax(frame[value].to_numpy(float))) or 1.0
-    for row, group in zip(axes, groups, strict=True):
+    last = len(groups) - 1
+    for i, (row, group) in enumerate(zip(axes, groups, strict=True)):
         part = frame if group is None else frame[frame[by] == group]
-        for ax, behaviour in zip(row, behaviours, strict=True):
+        for j, (ax, behaviour) in enumerate(zip(row, behaviours, strict=True)):
             rows = part[part["behaviour"] == behaviour]
             wide = rows.pivot_table(
                 index="teacher_action", columns="student_action", values=value, aggfunc="mean"
@@ -345,11 +414,19 @@ def plot_action_confusion(
                 square=True,
                 annot_kws={"fontsize": 7},
             )
-            title = f"'{behaviour}'" if group is None else f"{group}: '{behaviour}'"
+            title = f"'{behaviour}'" if group is None else f"{_group_title(group)}: '{behaviour}'"
             ax.set_title(title, fontsize=9)
-            ax.set_xlabel("student's action")
-            ax.set_ylabel("teacher's action")
-    fig.tight_layout()
+            ax.set_xlabel("student's action" if i == last else "", fontsize=8)
+            ax.set_ylabel("teacher's action" if j == 0 else "", fontsize=8)
+            ax.tick_params(labelsize=7)
+            if i != last:
+                ax.set_xticklabels([])
+            if j != 0:
+                ax.set_yticklabels([])
+    mappable = plt.cm.ScalarMappable(cmap=CMAP, norm=plt.Normalize(0.0, vmax))
+    bar = fig.colorbar(mappable, ax=axes.ravel().tolist(), fraction=0.025, pad=0.02)
+    label = {"rate": "share of the teacher's action's steps", "per_1000": "per 1000 steps"}
+    bar.set_label(label.get(value, value), fontsize=8)
     return fig
 
 
@@ -360,16 +437,24 @@ def plot_recognition_errors(
 
     ``data`` is the confusion of
     :func:`mirror_analysis.reproduction.error_tables.recognition_error_tables`
-    (``behaviour, recognised, value``); cells are means over other rows (seeds).
+    (``behaviour, recognised, value``); cells are means over other rows (seeds). The intact
+    network comes first; one colour bar serves every map.
     """
     frame = check_table(data, ["behaviour", "recognised", value])
     if by is not None and by not in frame.columns:
         raise ValueError(f"data lacks the column {by!r}; it has {list(frame.columns)}")
-    groups = list(dict.fromkeys(frame[by])) if by is not None else [None]
-    fig, axes = plt.subplots(1, len(groups), figsize=(3.0 * len(groups) + 0.5, 3.0), squeeze=False)
-    for ax, group in zip(axes[0], groups, strict=True):
+    groups = _groups(frame, by)
+    fig, axes = plt.subplots(1, len(groups), figsize=(2.8 * len(groups) + 1.2, 3.0), squeeze=False)
+    for j, (ax, group) in enumerate(zip(axes[0], groups, strict=True)):
         rows = frame if group is None else frame[frame[by] == group]
         recognition_heatmap(ax, rows, value, cbar=False, fontsize=7)
-        ax.set_title("" if group is None else str(group), fontsize=9)
-    fig.tight_layout()
+        ax.set_title(_group_title(group), fontsize=9)
+        ax.tick_params(labelsize=7)
+        if j:
+            ax.set_ylabel("")
+            ax.set_yticklabels([])
+    if value == "fraction":
+        mappable = plt.cm.ScalarMappable(cmap=CMAP, norm=plt.Normalize(0.0, 1.0))
+        bar = fig.colorbar(mappable, ax=list(axes[0]), fraction=0.025, pad=0.02)
+        bar.set_label("share of the behaviour's steps", fontsize=8)
     return fig

@@ -21,6 +21,32 @@ from mirror_analysis.model.encoding import ACTIONS, WORDS
 #: One colour per behaviour and per action (colour-blind safe palettes).
 BEHAVIOUR_COLOURS = dict(zip(WORDS, sns.color_palette("colorblind", 3), strict=True))
 ACTION_COLOURS = dict(zip(ACTIONS, sns.color_palette("Set2", 4), strict=True))
+#: Panel titles of the recording conditions: what the network receives in each.
+CONDITION_TITLES = {
+    "observation": "observation\n(vision + teacher's action)",
+    "vision_only": "vision only\n(no action, no word)",
+    "execution": "execution\n(vision + instruction)",
+}
+
+
+def _sheet_label(ax, shape: tuple[int, int]) -> None:
+    ax.set_ylabel(f"{shape[0]} x {shape[1]} sheet", fontsize=8)
+
+
+def _opacity_key(fig: Figure, colours: dict, strength: str) -> None:
+    """The key of a colour-and-opacity map: one row per label, its colour from transparent
+    (index 0) to opaque (index 1)."""
+    key = fig.add_axes((0.87, 0.3, 0.1, 0.06 * len(colours) + 0.05))
+    ramp = np.linspace(0.0, 1.0, 11)
+    image = np.ones((len(colours), ramp.size, 4))
+    for i, c in enumerate(colours.values()):
+        image[i, :, :3] = c
+        image[i, :, 3] = ramp
+    key.imshow(image, aspect="auto", extent=(-0.05, 1.05, len(colours) - 0.5, -0.5))
+    key.set_yticks(range(len(colours)), list(colours), fontsize=7)
+    key.set_xticks([0, 0.5, 1], ["0", "0.5", "1"], fontsize=7)
+    key.set_xlabel(f"{strength.replace('_', ' ')}\n(white: no preferred label)", fontsize=7)
+    key.set_title("key", fontsize=8)
 
 
 def _one_seed(data: pd.DataFrame, seed: int | None) -> pd.DataFrame:
@@ -100,13 +126,16 @@ def plot_preference_map(
                 rgba[i, 3] = 0.0
         ax.set_facecolor("white")
         ax.imshow(_grid(part, rgba, shape, 0.0), interpolation="nearest")
-        ax.set_title(str(value), fontsize=9)
+        ax.set_title(CONDITION_TITLES.get(str(value), str(value)), fontsize=8)
         ax.set_xticks([])
         ax.set_yticks([])
-    handles = [Patch(color=c, label=name) for name, c in colours.items()]
-    fig.legend(handles=handles, loc="center right", fontsize=8, frameon=False)
-    fig.suptitle(title or f"preferred {label} (opacity: {strength})", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 0.85, 1))
+    _sheet_label(axes[0], shape)
+    fig.suptitle(
+        title or f"preferred {label} (colour) and {strength.replace('_', ' ')} (opacity)",
+        fontsize=10,
+    )
+    fig.tight_layout(rect=(0, 0, 0.84, 1))
+    _opacity_key(fig, colours, strength)
     return fig
 
 
@@ -138,11 +167,20 @@ def plot_eta_map(
         part = data[data[facet] == f]
         image = _grid(part, part[value].to_numpy(float), shape, np.nan)
         im = ax.imshow(np.ma.masked_invalid(image), cmap=cmap, vmin=0, vmax=1)
-        ax.set_title(str(f), fontsize=9)
+        ax.set_title(CONDITION_TITLES.get(str(f), str(f)), fontsize=8)
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.colorbar(im, ax=list(axes), shrink=0.8, label=value)
+    _sheet_label(axes[0], shape)
+    name = "eta squared" if value == "eta_squared" else value.replace("_", " ")
+    bar = fig.colorbar(im, ax=list(axes), shrink=0.8)
+    bar.set_label(f"{name} of {label}\n(share of variance between {label}s)", fontsize=8)
+    fig.legend(
+        handles=[Patch(color="0.8", label="grey: undefined (no variance)")],
+        loc="lower right",
+        fontsize=7,
+        frameon=False,
+    )
     unit = {"behaviour": "episode means", "action": "episode x action means"}.get(label)
-    default = f"{value} by {label}" + (f" ({unit})" if value == "eta_squared" and unit else "")
+    default = f"{name} of {label}" + (f" ({unit})" if value == "eta_squared" and unit else "")
     fig.suptitle(title or default, fontsize=10)
     return fig

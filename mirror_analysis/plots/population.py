@@ -64,22 +64,31 @@ def plot_decoding(data: pd.DataFrame, *, area: str | None = None) -> Figure:
                         color="0.5",
                         linestyles="dotted",
                     )
-        ax.set_xticks(range(len(tests)), tests, fontsize=8)
-        ax.set_xlabel("tested on")
+        ax.set_xticks(range(len(tests)), [t.replace("_", " ") for t in tests], fontsize=8)
+        ax.set_xlabel("tested on", fontsize=8)
         ax.set_ylim(0, 1.05)
-        ax.set_ylabel("accuracy")
+        ax.set_ylabel("decoding accuracy (held-out episodes)", fontsize=8)
         ax.set_title(f"decoding {target}", fontsize=10)
     handles, labels = axes[0][0].get_legend_handles_labels()
+    labels = [str(lab).replace("_", " ") for lab in labels]
+    n_seeds = int(data["seed"].nunique())
+    handles.append(plt.Line2D([], [], color="0.2", marker="o", ls="none", ms=3))
+    labels.append("a seed" if n_seeds > 1 else "the seed")
+    handles.append(plt.Line2D([], [], color="k"))
+    labels.append("chance (permutation mean)")
+    if "chance_q95" in data.columns:
+        handles.append(plt.Line2D([], [], color="0.5", ls="dotted"))
+        labels.append("chance, 95th percentile")
     fig.legend(
         handles,
         labels,
-        title="trained on",
+        title="bars: trained on" + (f"\n(mean over {n_seeds} seeds)" if n_seeds > 1 else ""),
         fontsize=7,
         title_fontsize=8,
         loc="center right",
         frameon=False,
     )
-    fig.tight_layout(rect=(0, 0, 0.86, 1))
+    fig.tight_layout(rect=(0, 0, 0.8, 1))
     return fig
 
 
@@ -124,9 +133,9 @@ def plot_rdms(
             xticklabels=True,
             yticklabels=k == 0,
         )
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("")
-        ax.set_ylabel("")
+        ax.set_title(title.replace("_", " "), fontsize=9)
+        ax.set_xlabel("behaviour/action cell", fontsize=7)
+        ax.set_ylabel("behaviour/action cell" if k == 0 else "", fontsize=7)
         ax.tick_params(labelsize=6)
     fig.tight_layout()
     return fig
@@ -144,36 +153,50 @@ def plot_alignment(data: pd.DataFrame, *, area: str | None = None) -> Figure:
         data = check_table(data[data["area"] == area], need)
     data = data.assign(pair=data["condition"] + " in\n" + data["subspace"] + " PCs")
     pairs = _order(data["pair"])
-    fig, ax = plt.subplots(figsize=(1.4 * len(pairs) + 1.5, 3.4))
+    n_seeds = int(data["seed"].nunique()) if "seed" in data.columns else 1
+    fig, ax = plt.subplots(figsize=(1.4 * len(pairs) + 3.2, 3.4))
     for i, pair in enumerate(pairs):
         cell = data[data["pair"] == pair]
-        ax.fill_between(
-            [i - 0.4, i + 0.4],
-            cell["null_q05"].mean(),
-            cell["null_q95"].mean(),
-            color="0.85",
-            zorder=0,
-            label="random subspaces" if i == 0 else None,
-        )
         ax.bar(
             i,
             cell["alignment"].mean(),
             0.5,
             color=sns.color_palette("colorblind")[0],
-            label="alignment" if i == 0 else None,
+            label=("alignment" + (f" (mean over {n_seeds} seeds)" if n_seeds > 1 else ""))
+            if i == 0
+            else None,
         )
-        ax.scatter(np.full(len(cell), i), cell["alignment"], s=8, color="0.15", zorder=3)
+        # the null range in front of the bar, translucent, so that both stay visible
+        ax.fill_between(
+            [i - 0.4, i + 0.4],
+            cell["null_q05"].mean(),
+            cell["null_q95"].mean(),
+            facecolor="0.6",
+            alpha=0.45,
+            edgecolor="0.35",
+            zorder=2,
+            label="random subspaces, 5-95 %" if i == 0 else None,
+        )
+        ax.scatter(
+            np.full(len(cell), i),
+            cell["alignment"],
+            s=8,
+            color="0.15",
+            zorder=3,
+            label=("a seed" if n_seeds > 1 else "the seed") if i == 0 else None,
+        )
         ax.hlines(
             cell["within"].mean(),
             i - 0.35,
             i + 0.35,
             color="k",
             linestyles="dashed",
+            zorder=3,
             label="split-half ceiling" if i == 0 else None,
         )
-    ax.set_xticks(range(len(pairs)), pairs, fontsize=7)
+    ax.set_xticks(range(len(pairs)), [p.replace("_", " ") for p in pairs], fontsize=7)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("alignment index")
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()
     return fig

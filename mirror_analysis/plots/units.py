@@ -49,20 +49,25 @@ def _definitions(frame: pd.DataFrame) -> list[str]:
 def plot_class_map(
     data: pd.DataFrame, *, seeds: Sequence[int] | None = None, max_seeds: int = 5
 ) -> Figure:
-    """The unit classes on the HM sheet: one panel per (observation condition, seed).
+    """The unit classes on the HM sheet: one panel per (definition, seed).
 
     ``data`` is the frame of :func:`~mirror_analysis.probing.units.classes.classify_units` (columns
-    ``seed, observation, row, col, cls``). If it has ``rf_<action>`` columns, each motor
-    unit's receptive field is outlined in its colour.
+    ``seed, definition, row, col, cls``). If it has ``rf_<action>`` columns, each motor
+    unit's receptive field is outlined in its colour. Each row of panels (a definition) has
+    its own key at its right: the classes of that definition and the outlines.
     """
     frame = check_table(data, ["seed", "definition", "row", "col", "cls"])
     chosen = sorted(set(frame["seed"]))[:max_seeds] if seeds is None else list(seeds)
     obs = _definitions(frame)
     cmap = ListedColormap([CLASS_COLOURS[c] for c in ALL_CLASSES])
     fig, axes = plt.subplots(
-        len(obs), len(chosen), figsize=(2.6 * len(chosen), 2.7 * len(obs) + 0.6), squeeze=False
+        len(obs),
+        len(chosen),
+        figsize=(2.3 * len(chosen) + 2.3, 2.4 * len(obs) + 0.5),
+        squeeze=False,
     )
     fields = [a for a in ACTIONS if f"rf_{a}" in frame.columns]
+    shape = (int(frame["row"].max()) + 1, int(frame["col"].max()) + 1)
     for i, o in enumerate(obs):
         for j, seed in enumerate(chosen):
             ax = axes[i, j]
@@ -72,7 +77,6 @@ def plot_class_map(
             if len(g) == 0:
                 ax.set_axis_off()
                 continue
-            shape = (int(g["row"].max()) + 1, int(g["col"].max()) + 1)
             image = np.full(shape, np.nan)
             image[g["row"], g["col"]] = [ALL_CLASSES.index(c) for c in g["cls"]]
             ax.imshow(
@@ -85,14 +89,24 @@ def plot_class_map(
                     ax.contour(mask, levels=[0.5], colors=FIELD_COLOURS[a], linewidths=0.9)
             ax.set_title(f"seed {seed}", fontsize=8)
             if j == 0:
-                ax.set_ylabel(DEFINITION_LABELS.get(o, o), fontsize=8)
-    handles = [
-        Patch(color=CLASS_COLOURS[c], label=c) for c in ALL_CLASSES if c in set(frame["cls"])
-    ]
-    handles += [plt.Line2D([], [], color=FIELD_COLOURS[a], label=f"RF '{a}'") for a in fields]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7, frameon=False)
-    fig.suptitle("HM (F5) unit classes on the 32 x 32 sheet", fontsize=10)
-    fig.subplots_adjust(bottom=0.12)
+                ax.set_ylabel(DEFINITION_LABELS.get(o, o).replace(" (", "\n("), fontsize=8)
+        present = set(frame.loc[frame["definition"] == o, "cls"])
+        handles = [Patch(color=CLASS_COLOURS[c], label=c) for c in ALL_CLASSES if c in present]
+        if i == 0:
+            handles += [
+                plt.Line2D([], [], color=FIELD_COLOURS[a], label=f"RF of '{a}'") for a in fields
+            ]
+        axes[i, -1].legend(
+            handles=handles,
+            loc="center left",
+            bbox_to_anchor=(1.04, 0.5),
+            fontsize=7,
+            frameon=False,
+            title="class (fill)" if i else "class (fill); motor RF (outline)",
+            title_fontsize=7,
+        )
+    fig.suptitle(f"HM (F5) unit classes on the {shape[0]} x {shape[1]} sheet", fontsize=10)
+    fig.tight_layout()
     return fig
 
 
@@ -135,10 +149,18 @@ def plot_class_proportions(data: pd.DataFrame, *, value: str = "fraction") -> Fi
     )
     for tick, cls in zip(ax.get_xticklabels(), order, strict=True):
         tick.set_color(CLASS_COLOURS[cls] if cls != "unmodulated" else "0.4")
+        tick.set_rotation(30)
+        tick.set_horizontalalignment("right")
+        tick.set_fontsize(8)
     ax.set_xlabel("")
     ax.set_ylabel("fraction of HM units" if value == "fraction" else value)
     n = frame["seed"].nunique()
-    ax.set_title(f"Unit classes, mean over {n} seed(s) (dots: seeds)", fontsize=9)
+    ax.set_title(
+        "Unit classes of one seed"
+        if n < 2
+        else f"Unit classes: bars, mean over {n} seeds; dots, seeds",
+        fontsize=9,
+    )
     handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles, [DEFINITION_LABELS.get(o, o) for o in hue_order], fontsize=7)
     return fig
@@ -172,9 +194,16 @@ def plot_overlap(data: pd.DataFrame, *, bins: int = 30) -> Figure:
             ax=ax,
         )
         ax.set_title(DEFINITION_LABELS.get(o, o), fontsize=9)
-        ax.set_xlabel("overlap index")
+        ax.set_xlabel("overlap index (Pearson r over steps)", fontsize=8)
+        n = int(g["seed"].nunique()) if "seed" in g.columns else 1
+        ax.set_ylabel(
+            "HM units" + (f" (stacked; {n} seeds pooled)" if n > 1 else " (stacked)"), fontsize=8
+        )
+        legend = ax.get_legend()
+        if legend is not None:
+            legend.set_title("class")
     fig.suptitle(
-        "Recognition-performance overlap per unit: correlation over steps of the observation "
+        "Recognition-performance overlap per unit:\ncorrelation over steps of the observation "
         "r and the execution r2",
         fontsize=9,
     )
@@ -218,13 +247,14 @@ def plot_congruence(data: pd.DataFrame) -> Figure:
                 color="k",
                 ms=5,
                 capsize=3,
-                label="state-matched null",
+                label="state-matched null: mean, 2.5-97.5 %",
             )
             ax.set_xticks(x)
             ax.set_xticklabels(CONGRUENCE, fontsize=8)
             ax.set_title(f"by {by}; {st} states", fontsize=8)
             if j == 0:
-                ax.set_ylabel("units (mean over seeds)")
+                n = int(g["seed"].nunique()) if "seed" in g.columns else 1
+                ax.set_ylabel("mirror units" + (f" (mean over {n} seeds)" if n > 1 else ""))
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Congruence of mirror units (Gallese et al. 1996)", fontsize=10)
     fig.tight_layout()

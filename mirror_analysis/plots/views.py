@@ -24,6 +24,7 @@ from mpl_toolkits.axes_grid1 import make_axes_locatable
 
 from mirror_analysis._validation import check_table
 from mirror_analysis.model.encoding import WORDS
+from mirror_analysis.plots.intervals import draw_band
 from mirror_analysis.plots.maps import ACTION_COLOURS, BEHAVIOUR_COLOURS, _one_seed
 from mirror_analysis.plots.paper import CMAP
 from mirror_analysis.plots.units import CLASS_COLOURS
@@ -33,8 +34,38 @@ from mirror_analysis.stats.summary import summarise
 
 #: Colour of the whole population (:data:`mirror_analysis.probing.views.frames.ALL`).
 ALL_COLOUR = "0.15"
-#: Line styles of the conditions in trajectories and tuning curves.
+#: Line styles of the conditions in trajectories, time courses and tuning curves.
 CONDITION_STYLES = {"observation": "-", "execution": "--", "vision_only": ":"}
+#: The recording conditions in words.
+CONDITION_NAMES = {
+    "observation": "observation",
+    "execution": "execution",
+    "vision_only": "vision only",
+}
+#: The events of the time courses in words.
+EVENT_NAMES = {"onset": "behaviour onset", "action_change": "teacher's action change"}
+#: Axis labels of the robot's state variables (the arena's units; 1 unit = 3 cm).
+FEATURE_LABELS = {
+    "x": "x: distance from the front wall (units)",
+    "y": "y (units)",
+    "phi": "phi (rad; 0: facing the front wall)",
+}
+
+
+def _n_seeds(frame: pd.DataFrame) -> int:
+    """How many seeds a summary (its ``n``) or a long-form table (its ``seed``) holds."""
+    if "n" in frame.columns and {"mean", "ci_low"} <= set(frame.columns):
+        return int(frame["n"].max()) if len(frame) else 0
+    return int(frame["seed"].nunique()) if "seed" in frame.columns else 1
+
+
+def _band_key(n_seeds: int) -> tuple[list, list[str]]:
+    """The legend entry of the bands: the interval over ``n_seeds`` seeds, or none."""
+    from matplotlib.patches import Patch
+
+    if n_seeds > 1:
+        return [Patch(color="0.6", alpha=0.4)], [f"95 % interval over {n_seeds} seeds"]
+    return [plt.Line2D([], [], color="none")], ["one seed: no interval"]
 
 
 def _present(values: pd.Series, order: Sequence[str]) -> list[str]:
@@ -75,8 +106,7 @@ def _band(ax, x: np.ndarray, rows: pd.DataFrame, colour, style: str = "-", label
     x = x[order]
     ax.plot(x, rows["mean"].to_numpy()[order], color=colour, ls=style, lw=1.4, label=label)
     low, high = rows["ci_low"].to_numpy()[order], rows["ci_high"].to_numpy()[order]
-    if np.isfinite(low).any():
-        ax.fill_between(x, low, high, color=colour, alpha=0.2, lw=0)
+    draw_band(ax, x, low, high, color=colour)
 
 
 def plot_time_courses(
@@ -102,10 +132,11 @@ def plot_time_courses(
     pops = _population_order(summary["cls"])
     conditions = _present(summary["condition"], tuple(CONDITION_STYLES))
     palette = dict(zip(conditions, sns.color_palette("colorblind", len(conditions)), strict=True))
+    styles = {c: CONDITION_STYLES.get(c, "-") for c in conditions}
     fig, axes = plt.subplots(
         len(events),
         len(pops),
-        figsize=(2.4 * len(pops) + 0.8, 2.3 * len(events) + 0.4),
+        figsize=(2.4 * len(pops) + 0.8, 2.3 * len(events) + 0.6),
         squeeze=False,
         sharex=True,
     )
@@ -116,17 +147,26 @@ def plot_time_courses(
             for c in conditions:
                 rows = part[part["condition"] == c]
                 if len(rows):
-                    _band(ax, rows["lag"].to_numpy(float), rows, palette[c], label=c)
+                    _band(ax, rows["lag"].to_numpy(float), rows, palette[c], styles[c], label=c)
             ax.axvline(0, color="0.5", ls=":", lw=1)
-            ax.set_title(f"{pop}, {event.replace('_', ' ')}", fontsize=8, color=_colour(pop))
+            name = "all units" if pop == ALL else pop
+            ax.set_title(
+                f"{name}, {EVENT_NAMES.get(event, event.replace('_', ' '))}",
+                fontsize=8,
+                color=_colour(pop),
+            )
             ax.tick_params(labelsize=7)
             if i == len(events) - 1:
-                ax.set_xlabel("steps from event", fontsize=8)
+                ax.set_xlabel("steps from the event", fontsize=8)
             if j == 0:
-                ax.set_ylabel("mean activity", fontsize=8)
-    handles = [plt.Line2D([], [], color=palette[c]) for c in conditions]
-    fig.legend(handles, conditions, loc="lower center", ncol=len(conditions), fontsize=7)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+                ax.set_ylabel("mean HM activation", fontsize=8)
+    handles = [plt.Line2D([], [], color=palette[c], ls=styles[c]) for c in conditions]
+    names = [CONDITION_NAMES.get(c, c) for c in conditions]
+    handles.append(plt.Line2D([], [], color="0.5", ls=":", lw=1))
+    names.append("the event (step 0)")
+    extra, labels = _band_key(_n_seeds(summary))
+    fig.legend(handles + extra, names + labels, loc="lower center", ncol=len(names) + 1, fontsize=7)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
 
 
@@ -172,10 +212,35 @@ def plot_raster(
         else:
             ax.set_yticks(range(len(rows)), rows["cls"].astype(str), fontsize=7)
         bar = fig.colorbar(im, ax=ax, fraction=0.03, pad=0.02)
-        bar.set_label("activity", fontsize=8)
+        bar.set_label("HM activation", fontsize=8)
         bar.ax.tick_params(labelsize=7)
-    fig.tight_layout()
+    if "unit" in frame.columns:
+        _strip_legend(fig, frame)
+        fig.tight_layout(rect=(0, 0.1, 1, 1))
+    else:
+        fig.tight_layout()
     return fig
+
+
+def _strip_legend(fig: Figure, frame: pd.DataFrame) -> None:
+    """The key of a unit raster's strips: its classes and its preferred labels."""
+    from matplotlib.patches import Patch
+
+    classes = _present(frame["cls"].dropna(), CLASSES)
+    handles = [Patch(color=CLASS_COLOURS.get(c, "0.85"), label=c) for c in classes]
+    if "preferred" in frame.columns:
+        colours = {**BEHAVIOUR_COLOURS, **ACTION_COLOURS}
+        prefs = _present(frame["preferred"].dropna(), tuple(dict.fromkeys((*WORDS, *colours))))
+        handles += [Patch(color=colours.get(str(p), "0.85"), label=f"prefers '{p}'") for p in prefs]
+    fig.legend(
+        handles=handles,
+        loc="lower center",
+        ncol=len(handles),
+        fontsize=7,
+        frameon=False,
+        title="strips: class ('class'), preferred behaviour in execution ('pref.')",
+        title_fontsize=7,
+    )
 
 
 def _unit_strips(ax, rows: pd.DataFrame) -> None:
@@ -194,7 +259,7 @@ def _unit_strips(ax, rows: pd.DataFrame) -> None:
         strip.imshow(
             np.array([[colour(v)] for v in rows[column]]), aspect="auto", interpolation="nearest"
         )
-        strip.set_xticks([0], [column[:4]], fontsize=6, rotation=90)
+        strip.set_xticks([0], ["class" if column == "cls" else "pref."], fontsize=6, rotation=90)
         strip.set_yticks([])
 
 
@@ -237,9 +302,13 @@ def plot_trajectories(
         ax.tick_params(labelsize=7)
     handles = [plt.Line2D([], [], color=BEHAVIOUR_COLOURS[w], label=w) for w in WORDS]
     handles += [
-        plt.Line2D([], [], color="0.3", ls=s, label=c)
+        plt.Line2D([], [], color="0.3", ls=s, label=CONDITION_NAMES.get(c, c))
         for c, s in CONDITION_STYLES.items()
         if c in set(frame["condition"].astype(str))
+    ]
+    handles += [
+        plt.Line2D([], [], color="0.3", marker="o", ls="none", ms=4, label="onset (step 0)"),
+        plt.Line2D([], [], color="0.3", marker="x", ls="none", ms=5, label="last step drawn"),
     ]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=7)
     fig.tight_layout(rect=(0, 0.08, 1, 1))
@@ -278,14 +347,20 @@ def plot_tuning_curves(data: pd.DataFrame, *, hue: str | None = None) -> Figure:
                 rows = part[part[hue] == name]
                 if len(rows):
                     _band(ax, rows["centre"].to_numpy(float), rows, palette[name])
-            ax.set_title(f"{condition}: {feature}", fontsize=8)
-            ax.set_xlabel(feature, fontsize=8)
+            ax.set_title(f"{CONDITION_NAMES.get(condition, condition)}: {feature}", fontsize=8)
+            ax.set_xlabel(FEATURE_LABELS.get(feature, feature), fontsize=8)
             ax.tick_params(labelsize=7)
             if j == 0:
-                ax.set_ylabel("mean activity", fontsize=8)
+                ax.set_ylabel("mean HM activation", fontsize=8)
     handles = [plt.Line2D([], [], color=palette[n]) for n in names]
+    labels = ["all units" if n == ALL else str(n) for n in names]
+    extra, band = _band_key(_n_seeds(summary))
     fig.legend(
-        handles, [str(n) for n in names], loc="lower center", ncol=min(len(names), 8), fontsize=7
+        handles + extra,
+        labels + band,
+        loc="lower center",
+        ncol=min(len(names) + 1, 8),
+        fontsize=7,
     )
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     return fig
@@ -329,12 +404,13 @@ def plot_observation_execution(
         ax.scatter(rest[x], rest[y], s=6, color="0.6", label="no class", alpha=0.8)
     lo = float(np.nanmin(wide[[x, y]].to_numpy()))
     hi = float(np.nanmax(wide[[x, y]].to_numpy()))
-    ax.plot([lo, hi], [lo, hi], color="0.5", ls="--", lw=0.8)
-    ax.axhline(0, color="0.7", lw=0.6)
+    ax.plot([lo, hi], [lo, hi], color="0.5", ls="--", lw=0.8, label="equal responses")
+    ax.axhline(0, color="0.7", lw=0.6, label="zero")
     ax.axvline(0, color="0.7", lw=0.6)
     ax.set_xlabel(f"{x.replace('_', ' ')} response", fontsize=8)
     ax.set_ylabel(f"{y.replace('_', ' ')} response", fontsize=8)
-    ax.set_title(f"HM units of {wide['seed'].nunique()} seed(s)", fontsize=9)
+    n = int(wide["seed"].nunique())
+    ax.set_title("HM units of one seed" if n < 2 else f"HM units of {n} seeds", fontsize=9)
     ax.legend(fontsize=7, markerscale=2)
     fig.tight_layout()
     return fig

@@ -3,7 +3,7 @@
 Below :mod:`mirror_analysis.probing.probes` (which records them) and the formats
 (:mod:`mirror_analysis.probing.formats.export`, :mod:`mirror_analysis.probing.formats.nwb`), which
 label the
-recordings with them. Conditions (DESIGN.md section 8):
+recordings with them. Conditions (docs/probes.md, the physiology experiment):
 
 - ``observation``: recognition input, vision + the teacher's motor command, language silent;
 - ``execution``: performance input, vision + the instruction, motor silent (steps 1 and 2);

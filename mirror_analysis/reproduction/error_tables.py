@@ -1,4 +1,4 @@
-"""The error tables (issue 5): Table 1 and recognition errors with bootstrap intervals.
+"""The error tables: Table 1 and recognition errors with bootstrap intervals.
 
 Table 1 and the behaviour x motor-unit confusion with percentile bootstrap intervals over
 steps (:func:`table1_error_tables`; the confusion alone :func:`action_confusion`), the

@@ -7,7 +7,7 @@ motor (4)]`` (:class:`OneStepLayout`):
   IJCNN 2004 paper).
 - :class:`OneStepHM`: a Helmholtz machine trained by wake-sleep.
 
-Tests of both mirror the hierarchy's (DESIGN.md section 7): recognition presents
+Tests of both mirror the hierarchy's (docs/paper_to_code.md): recognition presents
 ``[0, vision, motor]`` and reads the language part of the reconstruction; performance
 presents ``[word, vision, 0]`` and reads the motor part. Their two failure modes are measured
 in :mod:`mirror_analysis.reproduction.separate_units` (the map needs separate units per word)

@@ -1,4 +1,4 @@
-"""Table 1 of the paper (section 3; DESIGN.md section 7): how often the student errs, and where.
+"""Table 1 of the paper (section 3; docs/reproduce.md): how often the student errs, and where.
 
 Per behaviour, how often the student's action differs from the teacher's in the same state,
 and which motor unit fails most, '-' (the teacher's unit wrongly inactive) or '+' (the

@@ -31,7 +31,7 @@ from scipy import stats
 from mirror_analysis._validation import check_choice, check_rng, check_table
 from mirror_analysis.stats.summary import _values
 
-#: What a row of the registry is (DESIGN.md section 8).
+#: What a row of the registry is (docs/probes.md, the claims protocol).
 KINDS = ("claim", "consistency check", "analogy")
 #: The two tests of the protocol.
 TESTS = ("sign-flip", "equivalence")
@@ -49,10 +49,14 @@ CLAIM_COLUMNS = (
     "ci_low",
     "ci_high",
     "effect_measure",
+    "direction",
+    "seeds_needed",
     "p_value",
     "p_holm",
     "result",
 )
+#: Whether an estimate points the way its claim predicts (the ``direction`` column).
+DIRECTIONS = ("with the claim", "against the claim", "undefined")
 #: Largest number of seeds whose sign patterns are enumerated; above it, Monte Carlo.
 EXACT_MAX_SEEDS = 16
 #: Random sign patterns of the Monte Carlo sign-flip test.
@@ -126,6 +130,21 @@ class Claim:
                 )
         if self.kind != "claim" and not self.why:
             raise ValueError(f"claim {self.key!r}: a {self.kind} must say why it is one")
+
+    def direction(self, estimate: float) -> str:
+        """Whether ``estimate`` points the way the claim predicts: above ``null_value``
+        (sign-flip) or within ``margin`` of it (equivalence); one of :data:`DIRECTIONS`.
+
+        Says nothing of significance: with one seed it is the only reading there is.
+        """
+        if not np.isfinite(estimate):
+            return DIRECTIONS[2]
+        if self.test == "equivalence":
+            inside = abs(estimate - self.null_value) < self.margin
+            return DIRECTIONS[0] if inside else DIRECTIONS[1]
+        if estimate == self.null_value:
+            return DIRECTIONS[2]
+        return DIRECTIONS[0] if estimate > self.null_value else DIRECTIONS[1]
 
     def describe_test(self) -> str:
         """The test in words, as the claims table prints it."""
@@ -299,7 +318,11 @@ def format_interval(
     x = x[np.isfinite(x)]
     if x.size == 0:
         return empty
-    mean, low, high = interval(x, bounds)
+    return format_estimate(*interval(x, bounds), fmt=fmt)
+
+
+def format_estimate(mean: float, low: float, high: float, fmt: str = ".2f") -> str:
+    """``'mean [low, high]'``, or only the mean when the interval is undefined (one seed)."""
     if not (np.isfinite(low) and np.isfinite(high)):
         return f"{mean:{fmt}}"
     return f"{mean:{fmt}} [{low:{fmt}}, {high:{fmt}}]"
@@ -344,9 +367,11 @@ def evaluate(
     Returns
     -------
     pandas.DataFrame
-        :data:`CLAIM_COLUMNS`. ``result`` is ``'pass'`` (Holm-adjusted p < alpha),
-        ``'fail'``, or ``'needs >= N seeds'`` when too few seeds can reach the first Holm
-        step of the row's family (:func:`seeds_needed`).
+        :data:`CLAIM_COLUMNS`. ``direction`` says whether the estimate points with or
+        against the claim (:meth:`Claim.direction`); ``seeds_needed`` is the fewest seeds
+        with which the row's family can pass its first Holm step (:func:`seeds_needed`);
+        ``result`` is ``'pass'`` (Holm-adjusted p < alpha), ``'fail'``, or ``'needs >= N
+        seeds'`` when there are fewer.
     """
     claims = check_registry(registry)
     if not 0 < alpha < 1:
@@ -376,6 +401,8 @@ def evaluate(
                 "ci_low": low,
                 "ci_high": high,
                 "effect_measure": claim.effect_measure,
+                "direction": claim.direction(estimate),
+                "seeds_needed": 0,
                 "p_value": p,
             }
         )
@@ -387,6 +414,7 @@ def evaluate(
         if not family.any():
             continue
         need = seeds_needed(alpha, int(family.sum()))
+        out.loc[family, "seeds_needed"] = need
         testable = family & (out["n"].to_numpy() >= need)
         out.loc[testable, "p_holm"] = holm(out.loc[testable, "p_value"].to_numpy())
         passed = testable & (out["p_holm"].to_numpy() < alpha)
@@ -402,10 +430,25 @@ def is_testable(result: str) -> bool:
 
 
 def headline(table: pd.DataFrame) -> str:
-    """The claims table in one sentence: claims only (not checks or analogies) are counted."""
-    check_table(table, ["kind", "result"], "claims table")
+    """The claims table in one sentence: claims only (not checks or analogies) are counted.
+
+    Without enough seeds to test the family, the sentence gives the directions of the
+    estimates and the seeds the test needs, never a count of passes.
+    """
+    check_table(table, ["kind", "result", "direction", "seeds_needed"], "claims table")
     rows = table[table["kind"] == "claim"]
     testable = rows["result"].map(is_testable)
+    with_claim = int((rows["direction"] == DIRECTIONS[0]).sum())
+    against = int((rows["direction"] == DIRECTIONS[1]).sum())
+    directions = f"their estimates point with the claim in {with_claim} and against it in {against}"
+    if not testable.any():
+        n = int(rows["n"].max()) if len(rows) else 0
+        need = int(rows["seeds_needed"].max()) if len(rows) else 0
+        return (
+            f"With {n} seed{'' if n == 1 else 's'} none of the paper's {len(rows)} claims "
+            "can be tested (the "
+            f"family of claims needs >= {need} seeds); {directions}."
+        )
     passed = int((rows["result"] == "pass").sum())
     text = f"{passed} of {int(testable.sum())} testable claims of the paper hold (Holm-corrected)."
     if (~testable).any():

@@ -1,6 +1,6 @@
 """Statistics over seeds: Student-t intervals, tidy summaries, FDR and odds ratios.
 
-Seeds are subjects (DESIGN.md section 8): a value measured once per trained network is one
+Seeds are subjects (docs/probes.md): a value measured once per trained network is one
 observation, and an interval over seeds says how much the result depends on the draw of
 demonstrations and initial weights. With a single seed no interval can be estimated, so
 every bound is ``NaN`` (never a zero-width interval that would look like certainty).

@@ -189,7 +189,7 @@ def check_target(path: str | os.PathLike[str], overwrite: bool) -> Path:
     if target.is_dir():
         raise ValueError(f"{target} is a folder; expected a file path")
     if target.exists() and not overwrite:
-        raise FileExistsError(f"{target} exists; pass overwrite=True (--overwrite) to replace it")
+        raise FileExistsError(f"{target} exists; pass overwrite=True to replace it")
     return target
 
 

@@ -80,7 +80,7 @@ STEP_SECONDS = 0.16
 MAX_RATE_HZ = 100.0
 #: Spike times of the readout lie on this grid (s): the ``resolution`` of the Units table.
 SPIKE_RESOLUTION = 0.001
-#: Arena units to metres (DESIGN.md: 1 unit ~ 3 cm).
+#: Arena units to metres (1 unit ~ 3 cm: docs/authors_simulator.md, docs/arena.md).
 METRES_PER_UNIT = 0.03
 #: NCBI taxonomy "synthetic construct": the subject is a simulated network, not an animal.
 SPECIES = "http://purl.obolibrary.org/obo/NCBITaxon_32630"

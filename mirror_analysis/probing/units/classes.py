@@ -1,4 +1,4 @@
-"""HM ("F5") units classified as the field classifies recorded neurons (DESIGN.md section 8).
+"""HM ("F5") units classified as the field classifies recorded neurons (docs/probe_units.md).
 
 Every unit is tested per behaviour x action cell in each condition against its reference
 (:mod:`mirror_analysis.probing.units.modulation`). The classes (:func:`classes_from_cells`), with
