@@ -238,34 +238,68 @@ def experiment_description(name: str, title: str | None = None) -> str:
     )
 
 
-def reproduce_parser(prog: str, description: str, *, with_only: bool) -> CommandParser:
-    """The parser of ``reproduce`` (``with_only``: also ``--only`` and ``--with-probing``),
-    ``probe`` and each experiment script; built without importing the pipeline."""
-    parser = CommandParser(prog=prog, description=description)
+# -- the options several commands share: one definition each -----------------------------
+def add_preset(parser: argparse.ArgumentParser, note: str = "") -> None:
+    """``--preset NAME`` (default ``paper``); ``note`` is appended to its help."""
     parser.add_argument(
         "--preset",
         type=preset_argument,
         default="paper",
         metavar="NAME",
-        help=f"the configuration: {PRESET_HELP}",
+        help=f"the configuration: {PRESET_HELP}{note}",
     )
+
+
+def add_seeds(parser: argparse.ArgumentParser, note: str) -> None:
+    """``--seeds N``: a count of subjects, seeds 0 .. N-1 (a single seed is ``--seed``)."""
     parser.add_argument(
         "--seeds",
         type=int_argument(1, MAX_SEEDS),
         default=1,
         metavar="N",
-        help="number of subjects: seeds 0 .. N-1, each with its own demonstrations and "
-        "initial weights",
+        help=f"number of subjects: seeds 0 .. N-1, {note}",
     )
+
+
+def add_seed(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--seed S``: one seed (a count of subjects is ``--seeds``)."""
+    parser.add_argument(
+        "--seed", type=int_argument(0), default=0, metavar="S", help=f"the one seed of {what}"
+    )
+
+
+def add_workers(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--workers N`` (default: every usable CPU); ``what`` says what runs on them."""
     cpus = usable_cpus()
     parser.add_argument(
         "--workers",
         type=int_argument(1),
         default=cpus,
         metavar="N",
-        help="seeds in parallel processes, or for one seed the processes recording its "
-        "demonstrations and the threads training its networks; 1 runs everything in turn "
-        f"(default: every usable CPU, {cpus} here)",
+        help=f"{what} (default: every usable CPU, {cpus} here)",
+    )
+
+
+def add_cache_dir(parser: argparse.ArgumentParser, note: str = "") -> None:
+    """``--cache-dir DIR`` (default ``$MIRROR_ANALYSIS_CACHE`` or ``~/.cache/...``)."""
+    parser.add_argument(
+        "--cache-dir",
+        type=folder_argument("--cache-dir"),
+        metavar="DIR",
+        help=f"cache folder{note} (default: {CACHE_DEFAULT})",
+    )
+
+
+def reproduce_parser(prog: str, description: str, *, with_only: bool) -> CommandParser:
+    """The parser of ``reproduce`` (``with_only``: also ``--only`` and ``--with-probing``),
+    ``probe`` and each experiment script; built without importing the pipeline."""
+    parser = CommandParser(prog=prog, description=description)
+    add_preset(parser)
+    add_seeds(parser, "each with its own demonstrations and initial weights")
+    add_workers(
+        parser,
+        "seeds in parallel processes, or for one seed the processes recording its "
+        "demonstrations and the threads training its networks; 1 runs everything in turn",
     )
     parser.add_argument(
         "--out",
@@ -285,12 +319,7 @@ def reproduce_parser(prog: str, description: str, *, with_only: bool) -> Command
         help="run the seeds on the Dask cluster at ADDRESS, e.g. tcp://host:8786 (default: "
         "none, processes on this machine as --workers says; needs the [dask] extra)",
     )
-    parser.add_argument(
-        "--cache-dir",
-        type=folder_argument("--cache-dir"),
-        metavar="DIR",
-        help=f"cache folder (default: {CACHE_DEFAULT})",
-    )
+    add_cache_dir(parser)
     parser.add_argument(
         "--json", action="store_true", help="print the summary as JSON, not the report's path"
     )

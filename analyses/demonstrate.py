@@ -13,13 +13,12 @@ import json
 import logging
 import time
 
-from sim_bullet.workers import usable_cpus
-
 from .cli_checks import (
-    CACHE_DEFAULT,
     CommandParser,
+    add_cache_dir,
+    add_seed,
+    add_workers,
     check_output_file,
-    folder_argument,
     int_argument,
     run_interruptible,
     usage_error,
@@ -38,22 +37,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--steps", type=int_argument(1), default=500_000, metavar="N", help="control steps (rows)"
     )
-    ap.add_argument(
-        "--seed",
-        type=int_argument(0),
-        default=0,
-        metavar="S",
-        help="the one seed of the recording (its root seed: the same seed gives the same "
-        "table, whatever --workers)",
+    add_seed(
+        ap, "the recording (its root seed: the same seed gives the same table, whatever --workers)"
     )
-    cpus = usable_cpus()
-    ap.add_argument(
-        "--workers",
-        type=int_argument(1),
-        default=cpus,
-        metavar="N",
-        help=f"worker processes recording segments side by side; the table is the same for "
-        f"any number (default: every usable CPU, {cpus} here)",
+    add_workers(
+        ap, "worker processes recording segments side by side; the table is the same for any number"
     )
     ap.add_argument(
         "--mode",
@@ -72,12 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--out", default="demonstrations.parquet", metavar="FILE", help="output Parquet file"
     )
-    ap.add_argument(
-        "--cache-dir",
-        type=folder_argument("--cache-dir"),
-        metavar="DIR",
-        help=f"cache folder (default: {CACHE_DEFAULT})",
-    )
+    add_cache_dir(ap)
     ap.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     ap.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     return ap

@@ -26,13 +26,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .cli_checks import (
-    CACHE_DEFAULT,
-    MAX_SEEDS,
-    PRESET_HELP,
     CommandParser,
+    add_cache_dir,
+    add_preset,
+    add_seeds,
     folder_argument,
-    int_argument,
-    preset_argument,
     run_interruptible,
     usage_error,
 )
@@ -130,26 +128,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="output folder of the NWB files, one per seed: sub-seed<seed>_ses-<preset>.nwb",
     )
-    parser.add_argument(
-        "--preset",
-        type=preset_argument,
-        default="paper",
-        metavar="NAME",
-        help=f"the configuration of the reproduction: {PRESET_HELP}",
-    )
-    parser.add_argument(
-        "--seeds",
-        type=int_argument(1, MAX_SEEDS),
-        default=1,
-        metavar="N",
-        help="number of subjects: seeds 0 .. N-1, one file each",
-    )
-    parser.add_argument(
-        "--cache-dir",
-        type=folder_argument("--cache-dir"),
-        metavar="DIR",
-        help=f"cache folder (default: {CACHE_DEFAULT})",
-    )
+    add_preset(parser, note=" (the networks of 'mirror-analysis reproduce' of that preset)")
+    add_seeds(parser, "one file each")
+    add_cache_dir(parser)
     parser.add_argument(
         "--spikes",
         action="store_true",

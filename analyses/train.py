@@ -23,16 +23,13 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from sim_bullet.workers import usable_cpus
-
 from .cli_checks import (
-    CACHE_DEFAULT,
-    PRESET_HELP,
     CommandParser,
+    add_cache_dir,
+    add_preset,
+    add_seed,
+    add_workers,
     check_output_file,
-    folder_argument,
-    int_argument,
-    preset_argument,
     run_interruptible,
     usage_error,
 )
@@ -334,20 +331,11 @@ def read_demonstrations(
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     """The parser of the command (built without importing the model or the arena)."""
     parser = CommandParser(prog=prog, description=DESCRIPTION)
-    parser.add_argument(
-        "--preset",
-        type=preset_argument,
-        default="paper",
-        metavar="NAME",
-        help=f"the configuration: {PRESET_HELP}; with --data or --toy, only its network",
-    )
-    parser.add_argument(
-        "--seed",
-        type=int_argument(0),
-        default=0,
-        metavar="S",
-        help="the one seed of the network (its initial weights and, by default, its "
-        "demonstrations: those of seed S of 'mirror-analysis reproduce')",
+    add_preset(parser, note="; with --data or --toy, only its network")
+    add_seed(
+        parser,
+        "the network (its initial weights and, by default, its demonstrations: those of seed "
+        "S of 'mirror-analysis reproduce')",
     )
     data = parser.add_mutually_exclusive_group()
     data.add_argument(
@@ -365,21 +353,11 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         "labelled by a toy teacher (mirror_analysis.synthetic), not demonstrations; for "
         "tests and physics-free demos",
     )
-    cpus = usable_cpus()
-    parser.add_argument(
-        "--workers",
-        type=int_argument(1),
-        default=cpus,
-        metavar="N",
-        help="processes recording the arena demonstrations (not used with --data or --toy) "
-        f"(default: every usable CPU, {cpus} here)",
+    add_workers(
+        parser, "processes recording the arena demonstrations (not used with --data or --toy)"
     )
-    parser.add_argument(
-        "--cache-dir",
-        type=folder_argument("--cache-dir"),
-        metavar="DIR",
-        help="cache folder of the arena demonstrations and the trained network (not used "
-        f"with --data or --toy) (default: {CACHE_DEFAULT})",
+    add_cache_dir(
+        parser, " of the arena demonstrations and the trained network (not with --data or --toy)"
     )
     parser.add_argument(
         "--out", metavar="FILE", help="write the trained model here (.npz) (default: not saved)"

@@ -51,6 +51,18 @@ CONTEXT_LABELS = {"rest": "resting network", "trials": "trial states"}
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 
+def _draw_curves(ax, summary, hue: str, x: str, markers: dict, palette: dict) -> None:
+    """One line per ``hue`` level of ``summary`` (:func:`seed_intervals` rows) over ``x``,
+    with its interval band (none where one seed)."""
+    for h in markers:
+        line = summary[summary[hue] == h].sort_values(x)
+        if line.empty:
+            continue
+        xs = line[x].to_numpy(float)
+        ax.plot(xs, line["mean"], marker=markers[h], ms=3.5, color=palette[h])
+        draw_band(ax, xs, line["ci_low"], line["ci_high"], color=palette[h])
+
+
 def _panel_grid(
     data: pd.DataFrame, row: str, col: str, size: tuple[float, float]
 ) -> tuple[Figure, np.ndarray, list[tuple[Any, tuple[int, int], tuple[Any, Any], pd.DataFrame]]]:
@@ -136,14 +148,7 @@ def plot_dose_response(
     n_seeds = int(data["seed"].nunique()) if "seed" in data.columns else 1
     dotted = False
     for ax, _, (r, c), part in panels:
-        summary = seed_intervals(part, value, [hue, x], bounds)
-        for h in hues:
-            line = summary[summary[hue] == h].sort_values(x)
-            if line.empty:
-                continue
-            xs = line[x].to_numpy(float)
-            ax.plot(xs, line["mean"], marker=markers[h], ms=3.5, color=palette[h])
-            draw_band(ax, xs, line["ci_low"], line["ci_high"], color=palette[h])
+        _draw_curves(ax, seed_intervals(part, value, [hue, x], bounds), hue, x, markers, palette)
         if thresholds is not None and {hue, col, row, "threshold", "status"} <= set(
             thresholds.columns
         ):
@@ -266,13 +271,7 @@ def plot_switch_curves(
     for j, c in enumerate(cols):
         ax = axes.flat[j]
         summary = seed_intervals(data[data[col] == c], value, [hue, x], bounds)
-        for h in hues:
-            line = summary[summary[hue] == h].sort_values(x)
-            if line.empty:
-                continue
-            xs = line[x].to_numpy(float)
-            ax.plot(xs, line["mean"], marker=markers[h], ms=3.5, color=palette[h])
-            draw_band(ax, xs, line["ci_low"], line["ci_high"], color=palette[h])
+        _draw_curves(ax, summary, hue, x, markers, palette)
         ax.set_title(str(c), fontsize=9)
         ax.set_xlabel("dose (HM: current; SOM: switch margins)", fontsize=8)
         ax.set_ylabel("switch rate" if value == "target_rate" else value, fontsize=8)
