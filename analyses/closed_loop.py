@@ -34,7 +34,10 @@ TITLE = "Performance in closed loop"
 
 def max_steps(teacher, behaviour: str) -> int:
     cfg = teacher.config
-    return {"go": cfg.go_timeout, "pick": cfg.docking.timeout, "lift": cfg.lift_steps}[behaviour]
+    dc = cfg.docking
+    return {"go": cfg.go_timeout, "pick": dc.timeout + dc.turn_steps, "lift": cfg.lift_steps}[
+        behaviour
+    ]
 
 
 def rollout(embodiment, teacher, behaviour: str, start, policy) -> tuple[list, str]:
@@ -322,8 +325,10 @@ def trajectories_caption(seed: int, n_shown: int) -> str:
         f"'pick' docks, 'lift' has backed off to x >= {cfg.lift_back_x:g} when its "
         f"{cfg.lift_steps} steps end); 'failed (timeout)': 'go''s {cfg.go_timeout}-step limit "
         "passed before its end condition; 'failed (abandoned)': 'pick' ended undocked because "
-        f"the target left the robot's field of view or its {cfg.docking.timeout}-step limit "
-        "passed; 'failed' ('lift'): not backed off when its steps end. Units: 1 unit = 3 cm."
+        "the target left the robot's field of view or its "
+        f"{cfg.docking.timeout + cfg.docking.turn_steps}-step limit passed (the teacher turns "
+        f"left after {cfg.docking.timeout} steps); 'failed' ('lift'): not backed off when its "
+        "steps end. Units: 1 unit = 3 cm."
     )
 
 

@@ -42,7 +42,7 @@ RESULTS_SCHEMA = 5
 #: Bumped whenever a probing protocol changes, so cached probing results are recomputed.
 PROBING_SCHEMA = 6
 #: Bumped whenever a training algorithm's arithmetic changes, so cached models are retrained.
-MODELS_SCHEMA = 3
+MODELS_SCHEMA = 4
 
 
 class CacheVersionError(RuntimeError):

@@ -1,40 +1,26 @@
 """'pick' by reinforcement: the authors' actor-critic docking learner, and a scripted alternative.
 
 The learner of Weber, Wermter & Zochios (2004, "Robot docking with neural vision and
-reinforcement"), after the authors' simulator (docs/authors_simulator.md, 'Docking'). What it sees
-and meets (visual field, state code, reward, kinematics, starts) is
-:mod:`sim_bullet.docking_task`; its evaluation is :mod:`sim_bullet.docking_evaluation`.
+reinforcement") with the authors' numbers, as their simulator has it (docs/authors_simulator.md,
+'Docking'; ModelDB 83528, the docking script ``v/CortexDocking``). What it sees and meets
+(state code, reward, world, starts) is :mod:`sim_bullet.docking_task`; its evaluation is
+:mod:`sim_bullet.docking_evaluation`.
 
-* **Learning**: critic ``v(s) = w . f(s)``, actor preferences ``q_k(s) = A_k . f(s)``;
-  TD error ``delta = r + gamma v(s') - v(s)``; critic ``w += lr_critic delta e``, actor
-  ``A_k += lr_actor delta e_k`` for the chosen action ``k`` only (the authors' actor-critic
-  rule), rates 0.1 per sample. Action selection is **greedy** (as the authors), ties broken at
-  random during training (the trained teacher breaks them toward the first action).
-  At a reward and when the target leaves the view the step is terminal (``v(s') = 0``) and the
-  robot is re-placed; every ``episode_steps`` = 50 steps it is re-placed too, but that cut is a
-  time limit, not an end of the task, so ``v(s')`` of the state reached is used.
-* **Training**: on the kinematic twin's kinematics
-  (:func:`~sim_bullet.docking_task.batch_step`), ``batch`` robots in parallel, from the
-  authors' placement (:func:`~sim_bullet.docking_task.sample_docking_starts`: x ~ U[0, 16),
-  y ~ U[-12, 12), phi = 0, redrawn where the robot is not free, the target is not visible or
-  the robot is docked already), seeded by a ``numpy.random.Generator`` from
-  ``DockingConfig.seed`` and deterministic.
-
-Three documented departures from the authors' numbers make the greedy teacher dock from
->= 90 % of the authors' starts in this arena (measured, docs/arena.md section 7; the authors'
-values are one ``DockingConfig`` away, :meth:`~sim_bullet.docking_task.DockingConfig.authors`):
-
-1. **Exploration**: pure greedy selection from zero weights never explores once a preference
-   is nonzero (a state whose chosen action keeps ``delta = 0`` keeps it forever). The fix is
-   an optimistic critic (``critic_init = 0.5``: every state starts with value 0.5, so an
-   untried action looks worse after it has been tried, ``delta = gamma 0.5 - 0.5 < 0``, and
-   the greedy choice moves on to the next one): systematic exploration by a greedy learner.
-2. **Eligibility traces** (``trace_decay = lambda = 0.7``, truncated when ``(gamma lambda)^k``
-   falls below 1 %): with an aliased code TD(0) bootstraps from states that lump situations
-   with different futures; traces weigh the actual returns in (Singh, Jaakkola & Jordan 1994).
-3. **Discount** ``gamma = 0.97`` instead of 0.9: from the far corners of the start box the
-   shortest penalty-free docking path is 30 to 40 steps, worth ``0.9^35 = 0.025``, below what
-   the critic resolves against the -0.3 penalties met while exploring.
+* **Learning**: critic ``v(s) = w . f(s)``, actor preferences ``q_k(s) = A_k . f(s)``, no
+  bias; TD error ``delta = r + 0.9 v(s') - v(s)`` with ``v(s')`` always the critic's value of
+  the state reached (never set to 0, not at a reward, a penalty or a re-placement); critic
+  ``w += 0.1 delta f(s)``, actor ``A_k += 0.1 delta f(s)`` for the chosen action ``k`` only.
+  Every weight starts uniform in [-0.01, 0.01]; weights, code and sums are float32.
+* **Action**: greedy. The action with the largest preference, counted only if it is above 0;
+  the first in ``ACTIONS`` order (forward, backward, right, left) wins a tie; forward when no
+  preference is above 0. (The authors' script computes a softmax and overwrites it with this
+  winner.)
+* **Training**: one robot, 1,000,000 steps in the learner's world (a point robot without
+  collisions, :func:`~sim_bullet.docking_task.learner_step`) from the authors' starts
+  (:func:`~sim_bullet.docking_task.learner_starts`, none rejected); the robot is re-placed at
+  the start of the next step after any non-zero reward (penalties too) or after 50 steps. The
+  loop is compiled (numba) and seeded by a ``numpy.random.Generator`` from
+  ``DockingConfig.seed``: the initial weights, then the starts in blocks.
 
 The trained weights are cached as ``.npz`` (arrays only, loaded with ``allow_pickle=False``)
 plus a JSON sidecar, keyed by a hash of the configuration; never pickled.
@@ -48,10 +34,12 @@ import logging
 import math
 import time
 import zipfile
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from ._cache import (
@@ -64,46 +52,58 @@ from ._cache import (
     write_entry,
 )
 from .docking_task import (
+    MAX_HEADING,
     N_HEADING,
-    SLICE_WIDTH,
+    VIEW_COLS,
+    VIEW_ROWS,
     DockingConfig,
-    PlaceCode,
-    batch_step,
-    docking_reward,
-    sample_docking_starts,
+    learner_starts,
+    state_code,
 )
-from .geometry import DEFAULT_GEOMETRY, ArenaGeometry, target_polar, view_position
+from .geometry import DEFAULT_GEOMETRY, ArenaGeometry, target_polar
+from .kinematics import NOMINAL_STEP, NOMINAL_TURN
 from .vocabulary import ACTIONS, State
 
 logger = logging.getLogger(__name__)
 
 #: Bumped whenever the docking learner's training or state code changes meaning.
-DOCKING_SCHEMA = 2
+DOCKING_SCHEMA = 3
+#: Units of the state code (7 heading bands x 16 x 24 view cells).
+N_CODE = N_HEADING * VIEW_ROWS * VIEW_COLS
+#: Starts drawn at a time for the training loop (the robot needs one per episode).
+START_BLOCK = 65_536
+
+
+def greedy(preferences: np.ndarray) -> np.ndarray:
+    """The authors' action rule for rows of preferences ``(n, 4)``: the index of the largest
+    preference if it is above 0 (the first of equal ones), else 0 (forward)."""
+    q = np.atleast_2d(preferences)
+    best = np.argmax(q, axis=1)
+    return np.where(q[np.arange(len(q)), best] > 0.0, best, 0)
 
 
 @dataclass
 class DockingPolicy:
-    """A trained actor-critic: greedy action = argmax of the actor's preferences.
+    """A trained actor-critic; its action is :func:`greedy` of the actor's preferences.
 
-    Ties (e.g. a state never visited in training, all preferences 0) go to the first action
-    in ``ACTIONS`` ('forward').
+    ``actor`` is ``(4, 2688)`` and ``critic`` ``(2688,)``, float32, over the state code of
+    :func:`~sim_bullet.docking_task.state_code` (positions from the target,
+    ``x - geometry.target_x``).
     """
 
     config: DockingConfig
-    actor: np.ndarray  # (4, n_features)
-    critic: np.ndarray  # (n_features,)
+    actor: np.ndarray
+    critic: np.ndarray
     geometry: ArenaGeometry = DEFAULT_GEOMETRY
     info: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.code = PlaceCode(self.config, self.geometry)
-        if self.actor.shape != (len(ACTIONS), self.code.size):
-            raise ValueError(f"actor shape {self.actor.shape}; expected (4, {self.code.size})")
-        if self.critic.shape != (self.code.size,):
-            raise ValueError(f"critic shape {self.critic.shape}; expected ({self.code.size},)")
-        self._actor_t = np.ascontiguousarray(self.actor.T)  # (n_features, 4)
-        # The same rows by (heading slice, view row, view column): a view, for __call__.
-        self._actor_grid = self._actor_t.reshape(N_HEADING, self.code.rows, self.code.cols, -1)
+        self.actor = np.asarray(self.actor, dtype=np.float32)
+        self.critic = np.asarray(self.critic, dtype=np.float32)
+        if self.actor.shape != (len(ACTIONS), N_CODE):
+            raise ValueError(f"actor shape {self.actor.shape}; expected (4, {N_CODE})")
+        if self.critic.shape != (N_CODE,):
+            raise ValueError(f"critic shape {self.critic.shape}; expected ({N_CODE},)")
 
     def content_key(self) -> str:
         """SHA-256 of what the policy computes from: configuration, geometry and weights.
@@ -119,42 +119,231 @@ class DockingPolicy:
             h.update(a.tobytes())
         return h.hexdigest()
 
+    def _code(self, x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> np.ndarray:
+        x = np.atleast_1d(np.asarray(x, dtype=np.float64)) - self.geometry.target_x
+        return state_code(x, np.atleast_1d(y), np.atleast_1d(phi), self.config)
+
     def preferences(self, x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        """Actor preferences (n, 4) for a batch of states."""
-        idx, w = self.code(np.atleast_1d(x), np.atleast_1d(y), np.atleast_1d(phi))
-        return np.einsum("nkj,nk->nj", self._actor_t[idx], w)
+        """Actor preferences ``(n, 4)`` (float32) for a batch of states."""
+        return self._code(x, y, phi) @ self.actor.T
 
     def action_index(self, x: np.ndarray, y: np.ndarray, phi: np.ndarray) -> np.ndarray:
-        """Greedy action indices for a batch of states."""
-        return np.argmax(self.preferences(x, y, phi), axis=1)
+        """Greedy action indices (:func:`greedy`) for a batch of states."""
+        return greedy(self.preferences(x, y, phi))
 
     def __call__(self, state: State) -> str:
-        """Greedy action for one state (as :meth:`action_index`, without array overhead)."""
-        c = self.code
-        a, b = view_position(state, self.geometry)
-        if not (0.0 <= a < c.rows and 0.0 <= b < c.cols):
-            return ACTIONS[0]  # out of view: no unit active, all preferences 0
-        k = min(max(math.floor(state.phi / SLICE_WIDTH + N_HEADING / 2.0), 0), N_HEADING - 1)
-        ia, wa = c.axis1(a, c.rows)
-        ib, wb = c.axis1(b, c.cols)
-        # The active cells are consecutive along each axis, so their rows, in (row, column)
-        # order, are one slice of the grid: the same matrix as indexing with their list.
-        rows = self._actor_grid[k, ia[0] : ia[-1] + 1, ib[0] : ib[-1] + 1].reshape(-1, len(ACTIONS))
-        w = np.array([u * v for u in wa for v in wb])
-        return ACTIONS[(w @ rows).argmax()]
+        """Greedy action for one state."""
+        return ACTIONS[int(self.action_index(state.x, state.y, state.phi)[0])]
 
     def value(self, state: State) -> float:
         """Critic's value of one state."""
-        idx, w = self.code(np.array([state.x]), np.array([state.y]), np.array([state.phi]))
-        return float(self.critic[idx[0]] @ w[0])
+        return float((self._code(state.x, state.y, state.phi) @ self.critic)[0])
 
 
-def _trace_length(cfg: DockingConfig) -> int:
-    """Steps an eligibility trace is kept: until ``(gamma lambda)^k`` is below 1 %."""
-    gl = cfg.gamma * cfg.trace_decay
-    if gl <= 0.0:
-        return 1
-    return 1 + math.ceil(math.log(0.01) / math.log(gl))
+# ---------------------------------------------------------------------------- training
+@numba.njit(nogil=True, cache=False)
+def _code_into(out, x, y, phi, sigma_view, sigma_heading):  # pragma: no cover - compiled
+    """The state code of one state into ``out`` (float32, 2688); returns its strongest unit
+    (band, row, column), as :func:`~sim_bullet.docking_task.state_code` and
+    :func:`~sim_bullet.docking_task.code_winner`."""
+    if x != 0.0:
+        base = math.atan(y / x)
+    else:
+        base = 0.0 if y == 0.0 else math.copysign(0.5 * math.pi, y)
+    th = base - phi
+    d = math.sqrt(x * x + y * y)
+    a = min(max(VIEW_ROWS - d * math.cos(th), 0.0), VIEW_ROWS - 1.0)
+    b = min(max(VIEW_COLS / 2.0 + d * math.sin(th), 0.0), VIEW_COLS - 1.0)
+    s = min(max(phi / MAX_HEADING, -1.0), 1.0) * (N_HEADING // 2)
+    h = np.empty(N_HEADING)
+    total = 0.0
+    for k in range(N_HEADING):
+        u = (s - (k - N_HEADING // 2)) / sigma_heading
+        h[k] = math.exp(-0.5 * u * u)
+        total += h[k]
+    ga = np.empty(VIEW_ROWS)
+    for i in range(VIEW_ROWS):
+        u = (i - a) / sigma_view
+        ga[i] = math.exp(-0.5 * u * u)
+    gb = np.empty(VIEW_COLS)
+    for j in range(VIEW_COLS):
+        u = (j - b) / sigma_view
+        gb[j] = math.exp(-0.5 * u * u)
+    n = 0
+    for k in range(N_HEADING):
+        hk = h[k] / total
+        for i in range(VIEW_ROWS):
+            hi = hk * ga[i]
+            for j in range(VIEW_COLS):
+                out[n] = np.float32(hi * gb[j])
+                n += 1
+    half = N_HEADING // 2
+    # the nearest band and cell, halves going down (the first maximum of the authors' scan)
+    return int(math.ceil(s - 0.5)) + half, int(math.ceil(a - 0.5)), int(math.ceil(b - 0.5))  # noqa: RUF046
+
+
+@numba.njit(nogil=True, cache=False)
+def _dot(w, f):  # pragma: no cover - compiled
+    total = np.float32(0.0)
+    for i in range(f.size):
+        total += w[i] * f[i]
+    return total
+
+
+@numba.njit(nogil=True, cache=False)
+def _train_steps(
+    critic, actor, state, starts, n_steps, params, counts
+):  # pragma: no cover - compiled
+    """Up to ``n_steps`` steps of the learner from ``state``; returns the steps done.
+
+    ``state`` = [x, y, phi, steps in the episode, next start, re-place] (float64, updated in
+    place); ``starts`` (m, 3) the unused starts; ``params`` = [gamma, lr_critic, lr_actor,
+    episode_steps, sigma_view, sigma_heading, reward_dock, reward_fail, reward_row,
+    reward_col, reward_radius, reward_heading_radius, side_length]; ``counts`` +=
+    [episodes, rewards, penalties]. Stops early when a re-placement finds no start left.
+    """
+    gamma, lr_c, lr_a = np.float32(params[0]), np.float32(params[1]), np.float32(params[2])
+    episode_steps = int(params[3])
+    sv, sh = params[4], params[5]
+    r_dock, r_fail = np.float32(params[6]), np.float32(params[7])
+    row0, col0, rad, hrad = int(params[8]), int(params[9]), int(params[10]), int(params[11])
+    side = params[12]
+    f = np.empty(N_CODE, dtype=np.float32)
+    f2 = np.empty(N_CODE, dtype=np.float32)
+    q = np.empty(4, dtype=np.float32)
+    x, y, phi = state[0], state[1], state[2]
+    steps, k = int(state[3]), int(state[4])
+    replace = state[5] != 0.0
+    if not replace:
+        _code_into(f, x, y, phi, sv, sh)
+    done = 0
+    for _ in range(n_steps):
+        if replace:
+            if k >= starts.shape[0]:
+                break
+            x, y, phi = starts[k, 0], starts[k, 1], starts[k, 2]
+            k += 1
+            steps = 0
+            counts[0] += 1
+            _code_into(f, x, y, phi, sv, sh)
+        v = _dot(critic, f)
+        act = 0
+        best = np.float32(0.0)
+        for j in range(4):
+            q[j] = _dot(actor[j], f)
+            if q[j] > best:
+                best = q[j]
+                act = j
+        dist = NOMINAL_STEP if act == 0 else (-NOMINAL_STEP if act == 1 else 0.0)
+        x2 = x - math.cos(phi) * dist
+        y2 = y - math.sin(phi) * dist
+        phi2 = phi + (NOMINAL_TURN if act == 2 else (-NOMINAL_TURN if act == 3 else 0.0))
+        if phi2 > math.pi:
+            phi2 -= 2.0 * math.pi
+        elif phi2 < -math.pi:
+            phi2 += 2.0 * math.pi
+        band, row, col = _code_into(f2, x2, y2, phi2, sv, sh)
+        if abs(row - row0) <= rad and abs(col - col0) <= rad and abs(band - N_HEADING // 2) <= hrad:
+            r = r_dock
+            counts[1] += 1
+        elif (
+            row == 0
+            or row == VIEW_ROWS - 1
+            or col == 0
+            or col == VIEW_COLS - 1
+            or x2 < side * abs(math.sin(phi2))
+        ):
+            r = r_fail
+            counts[2] += 1
+        else:
+            r = np.float32(0.0)
+        delta = r + gamma * _dot(critic, f2) - v
+        dc, da = lr_c * delta, lr_a * delta
+        for i in range(N_CODE):
+            critic[i] += dc * f[i]
+            actor[act, i] += da * f[i]
+        steps += 1
+        replace = r != 0.0 or steps >= episode_steps
+        x, y, phi = x2, y2, phi2
+        f, f2 = f2, f
+        done += 1
+    state[0], state[1], state[2] = x, y, phi
+    state[3], state[4], state[5] = steps, k, 1.0 if replace else 0.0
+    return done
+
+
+def _params(cfg: DockingConfig) -> np.ndarray:
+    return np.array(
+        [
+            cfg.gamma,
+            cfg.lr_critic,
+            cfg.lr_actor,
+            cfg.episode_steps,
+            cfg.view_sigma,
+            cfg.heading_sigma,
+            cfg.reward_dock,
+            cfg.reward_fail,
+            cfg.reward_row,
+            cfg.reward_col,
+            cfg.reward_radius,
+            cfg.reward_heading_radius,
+            cfg.side_length,
+        ],
+        dtype=np.float64,
+    )
+
+
+def training_stages(
+    config: DockingConfig | None = None,
+    geometry: ArenaGeometry = DEFAULT_GEOMETRY,
+    *,
+    stops: Sequence[int] = (),
+    progress: bool = False,
+) -> Iterator[tuple[int, DockingPolicy]]:
+    """Train the learner (deterministic per seed), yielding ``(steps, policy)`` at every
+    step count of ``stops`` (below ``config.n_steps``) and at the end: a learning curve.
+
+    Each yielded policy holds copies of the weights at that point.
+    """
+    cfg = config if config is not None else DockingConfig()
+    rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
+    r = cfg.init_range
+    critic = rng.uniform(-r, r, N_CODE).astype(np.float32)
+    actor = rng.uniform(-r, r, (len(ACTIONS), N_CODE)).astype(np.float32)
+    state = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    counts = np.zeros(3, dtype=np.int64)
+    starts = np.empty((0, 3))
+    params = _params(cfg)
+    ends = sorted({int(s) for s in stops if 0 < int(s) < cfg.n_steps} | {cfg.n_steps})
+    done = 0
+    t0, c0 = time.perf_counter(), time.process_time()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.n_steps, desc="teacher: docking learner ('pick')", unit="step")
+    try:
+        for end in ends:
+            while done < end:
+                if int(state[4]) >= len(starts):  # every start used: draw the next block
+                    starts = np.stack(learner_starts(START_BLOCK, rng, cfg.start_heading), 1)
+                    state[4] = 0.0
+                ran = _train_steps(critic, actor, state, starts, end - done, params, counts)
+                done += ran
+                if bar is not None:
+                    bar.update(ran)
+            info = {
+                "train_seconds": time.perf_counter() - t0,
+                "train_cpu_seconds": time.process_time() - c0,
+                "train_steps": done,
+                "train_episodes": int(counts[0]),
+                "train_rewards": int(counts[1]),
+                "train_penalties": int(counts[2]),
+            }
+            yield done, DockingPolicy(cfg, actor.copy(), critic.copy(), geometry, info)
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def train_docking(
@@ -163,74 +352,8 @@ def train_docking(
     *,
     progress: bool = False,
 ) -> DockingPolicy:
-    """Train the actor-critic docking learner on the kinematic twin (deterministic per seed)."""
-    cfg = config if config is not None else DockingConfig()
-    g = geometry
-    rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
-    code = PlaceCode(cfg, g)
-    nf, na = code.size, len(ACTIONS)
-    critic = np.full(nf, float(cfg.critic_init))
-    actor = np.zeros(nf * na)  # flat (feature, action)
-    B = cfg.batch
-    K = _trace_length(cfg)
-    decay = cfg.gamma * cfg.trace_decay
-    x, y, phi = sample_docking_starts(B, rng, g, cfg.start_heading)
-    steps = np.zeros(B, dtype=np.int64)
-    hist: list[list[np.ndarray]] = []  # newest first: [indices, weights, action, trace]
-    n_episodes = n_rewarded = 0
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    it = range(cfg.n_updates)
-    if progress:
-        from tqdm import tqdm
-
-        it = tqdm(it, desc="teacher: docking learner ('pick')", unit="update")
-    for _ in it:
-        idx, w = code(x, y, phi)
-        v = np.einsum("nk,nk->n", critic[idx], w)
-        q = np.einsum("nkj,nk->nj", actor.reshape(nf, na)[idx], w)
-        best = q == q.max(axis=1, keepdims=True)
-        a = np.argmax(best * rng.random((B, na)), axis=1)  # greedy, ties at random
-        nx, ny, nphi, _ = batch_step(x, y, phi, a, g)
-        r, rewarded, visible = docking_reward(nx, ny, nphi, cfg, g)
-        terminal = rewarded | ~visible
-        nidx, nw = code(nx, ny, nphi)
-        v_next = np.where(terminal, 0.0, np.einsum("nk,nk->n", critic[nidx], nw))
-        delta = r + cfg.gamma * v_next - v
-        hist.insert(0, [idx, w, a, np.ones(B)])
-        del hist[K:]
-        ii, jj, ww = [], [], []
-        for k, (hi, hw, ha, he) in enumerate(hist):
-            if k:
-                he *= decay
-            cw = (delta * he)[:, None] * hw
-            ii.append(hi.ravel())
-            jj.append((hi * na + ha[:, None]).ravel())
-            ww.append(cw.ravel())
-        wcat = np.concatenate(ww)
-        critic += cfg.lr_critic * np.bincount(np.concatenate(ii), wcat, minlength=nf)
-        actor += cfg.lr_actor * np.bincount(np.concatenate(jj), wcat, minlength=nf * na)
-        steps += 1
-        replace_ = terminal | (steps >= cfg.episode_steps)
-        n_rewarded += int(rewarded.sum())
-        x, y, phi = nx, ny, nphi
-        if replace_.any():
-            k = int(replace_.sum())
-            n_episodes += k
-            for h in hist:
-                h[3][replace_] = 0.0  # the trace ends with the episode
-            sx, sy, sp = sample_docking_starts(k, rng, g, cfg.start_heading)
-            x, y, phi = x.copy(), y.copy(), phi.copy()
-            x[replace_], y[replace_], phi[replace_] = sx, sy, sp
-            steps[replace_] = 0
-    info = {
-        "train_seconds": time.perf_counter() - t0,
-        "train_cpu_seconds": time.process_time() - c0,
-        "train_steps": cfg.n_steps,
-        "train_episodes": n_episodes,
-        "train_rewards": n_rewarded,
-    }
-    return DockingPolicy(cfg, actor.reshape(nf, na).T.copy(), critic, g, info)
+    """Train the authors' docking learner (deterministic per seed); the trained policy."""
+    return list(training_stages(config, geometry, progress=progress))[-1][1]
 
 
 class ScriptedDocking:

@@ -4,16 +4,20 @@ Each behaviour is a policy from state to action plus an end condition checked af
 (so every episode lasts at least one step). The loop is
 
     go --(end condition, see TeacherConfig.go_end)--> pick --(docked)--> lift --(its length)--> go
-    pick --(target lost from view, or timeout)--> go
+    pick --(target lost from view, or the end of its timeout's turn)--> go
     go --(timeout, a safeguard)--> go
 
-'pick' is a function of the state alone. 'go' is not: as in the authors' simulator, once it
+No behaviour is a function of the state alone. 'go': as in the authors' simulator, once it
 starts turning away from a wall it keeps turning the same way until the away heading is
 reached, so its action depends on the state *and* on the turning state of the current episode.
+'pick' is the docking learner's action until its timeout (``DockingConfig.timeout``, 50 steps:
+the authors' 200 calls of their behaviour routine, read at 4 calls per step), then a left turn
+until the target leaves the view, for at most ``DockingConfig.turn_steps`` (5) steps: it
+counts its episode's steps.
 'lift' backs off, then turns until the episode ends: once its turning phase has begun it does
 not back again (in the authors' simulator a turn leaves x unchanged; in PyBullet it may move x a
 few thousandths below 14, which must not send the turned robot backward into the table).
-:meth:`Teacher.reset_episode` starts an episode (clears both states, sets the length of 'lift');
+:meth:`Teacher.reset_episode` starts an episode (clears its states, sets the length of 'lift');
 :meth:`Teacher.action` advances it; :meth:`Teacher.fresh_action` and the module-level
 :func:`teacher_action` give a fresh episode's action without touching any state.
 
@@ -43,7 +47,7 @@ from .geometry import (
 from .vocabulary import BEHAVIOURS, State, check_behaviour, wrap_angle
 
 #: Bumped whenever a behaviour's rules change (the demonstrations are recorded again).
-TEACHER_SCHEMA = 2
+TEACHER_SCHEMA = 3
 #: Outward normals (in x, y) of the front, back, right and left walls.
 _AWAY = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
 
@@ -74,7 +78,8 @@ class TeacherConfig:
         resolves it (:meth:`for_mode`) to 'actor_critic' with ``docking`` as given in jump
         mode (the authors' phi = 0 placements) and with ``docking.start_heading='uniform'``
         in continue mode, where 'pick' starts at the heading 'go' enters the pick zone with
-        and the phi = 0 learner docks in about half of the picks (docs/arena.md, section 7).
+        and the phi = 0 learner docks in fewer of the picks (34 % against 42 % in 20,000
+        continue-mode steps; docs/arena.md, section 7).
         A stand-alone :class:`Teacher` treats it as 'actor_critic'.
     docking : DockingConfig
         The learner's configuration.
@@ -218,6 +223,7 @@ class Teacher:
         self._go_reached_wall = False
         self._lift_turning = False
         self._lift_steps = cfg.lift_steps
+        self._pick_steps = 0
 
     # ------------------------------------------------------------------ episodes
     def reset_episode(self, behaviour: str, *, lift_steps: int | None = None) -> None:
@@ -246,6 +252,7 @@ class Teacher:
         self._go_reached_wall = False
         self._lift_turning = False
         self._lift_steps = int(lift_steps) if lift_steps is not None else self.config.lift_steps
+        self._pick_steps = 0
 
     def first_lift_steps(self, rng: np.random.Generator) -> int:
         """Length of a recording's first 'lift': ``U{lift_first_min..lift_first_max}``."""
@@ -293,7 +300,7 @@ class Teacher:
             return self._go(s, None)[0]
         if b == "lift":
             return self._lift(s, False)[0]
-        return self._policies[b](s)
+        return self.docking(s)  # a fresh 'pick' is before its timeout
 
     def go_action(self, s: State) -> str:
         """'go' in the current episode (no validation): advances the turning state."""
@@ -335,8 +342,12 @@ class Teacher:
         return turn, turn
 
     def pick_action(self, s: State) -> str:
-        """'pick': the docking controller (actor-critic greedy policy by default)."""
-        return self.docking(s)
+        """'pick' in the current episode (no validation): the docking controller (the
+        actor-critic's greedy policy by default) until ``DockingConfig.timeout`` steps, then
+        'left' (the authors' turn after their timeout)."""
+        timed_out = self._pick_steps >= self.config.docking.timeout
+        self._pick_steps += 1
+        return "left" if timed_out else self.docking(s)
 
     def lift_action(self, s: State) -> str:
         """'lift' in the current episode (no validation): advances its turning phase."""
@@ -404,7 +415,8 @@ class Teacher:
         if behaviour == "pick":
             if self.docked(s):
                 return "done"
-            if not self.target_visible(s) or steps >= self.config.docking.timeout:
+            dc = self.config.docking
+            if not self.target_visible(s) or steps >= dc.timeout + dc.turn_steps:
                 return "abandoned"
             return None
         if behaviour == "lift":

@@ -58,7 +58,7 @@ def _record(root: Path) -> pd.DataFrame:
     the real one takes minutes on a loaded machine, and only the cache matters here)."""
     from sim_bullet import DockingConfig, TeacherConfig, record_demonstrations
 
-    teacher = TeacherConfig(docking=DockingConfig(n_updates=400))
+    teacher = TeacherConfig(docking=DockingConfig(n_steps=100_000))
     return record_demonstrations(
         600, seed=1, backend="twin", cache_dir=root, progress=False, teacher_config=teacher
     )

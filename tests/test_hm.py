@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from mirror_analysis.model.config import HMConfig
-from mirror_analysis.model.hm import HMArea, sleep_blob_points, sleep_code_indices
+from mirror_analysis.model.hm import (
+    SLEEP_DRAW_P,
+    HMArea,
+    sleep_blob_points,
+    sleep_code_indices,
+    sleep_draw_counts,
+)
 
 
 def small_hm(seed: int = 3, **changes) -> HMArea:
@@ -119,7 +125,7 @@ def test_sleep_code_is_binary_topographic_with_the_authors_unit_count_and_shape(
         rows, cols = on // 32, on % 32
         assert rows.max() - rows.min() <= 10 and cols.max() - cols.min() <= 10  # one blob
     n = 20_000
-    idx = sleep_code_indices(rng, n, 32, 32, HMConfig().n_sleep_draws, 1.0)
+    idx = sleep_code_indices(rng, n, 32, 32, HMConfig().sleep_draws, 1.0)
     count, anisotropy, angle = on_set_shape(idx, 32)
     # the authors' statistic: 15.9 distinct ON units (an independent reimplementation,
     # quoted to 0.1). Tolerance: a 99.9 % interval of the mean of n codes (z = 3.29, per-code
@@ -135,6 +141,31 @@ def test_sleep_code_is_binary_topographic_with_the_authors_unit_count_and_shape(
     shaped = count >= 3
     assert anisotropy[shaped].mean() > 0.5
     assert np.mean(degrees_from_a_diagonal(angle[shaped]) < 15) > 0.7
+
+
+def test_the_number_of_draws_of_each_sleep_code_is_binomial_n_one_eleventh(rng):
+    """The authors draw each code's number of points from Binomial(N, 1/11) (mean 93.1 for
+    N = 1024), not a fixed 93; a fixed count stays an option (``HMConfig.sleep_draws``)."""
+    assert HMConfig().sleep_draws is None and SLEEP_DRAW_P == 1 / 11
+    n = 200_000
+    counts = sleep_draw_counts(rng, n, 1024)
+    mean, var = 1024 / 11, 1024 * (1 / 11) * (10 / 11)
+    # 99.9 % intervals (z = 3.29) of the mean and of the variance of n binomial draws
+    assert abs(counts.mean() - mean) < 3.29 * np.sqrt(var / n)
+    assert abs(counts.var(ddof=1) - var) < 3.29 * var * np.sqrt(2 / n)
+    assert len(np.unique(counts)) > 30  # it varies from code to code
+    assert np.all(sleep_draw_counts(rng, 5, 1024, 93) == 93)
+    # the codes follow the counts: a code's ON units are at most its draws, and the points
+    # beyond a blob's count are unused
+    seed = int(rng.integers(2**32))
+    _, _, points = sleep_blob_points(np.random.default_rng(seed), 500, 32, 32, None, 1.0)
+    drawn = sleep_draw_counts(np.random.default_rng(seed), 500, 1024)
+    assert np.array_equal(np.isfinite(points[..., 0]).sum(1), drawn)
+    idx = sleep_code_indices(np.random.default_rng(seed), 500, 32, 32, None, 1.0)
+    assert np.all((idx >= 0).sum(1) <= drawn) and idx.shape[1] == drawn.max()
+    # a code of no draws is empty (possible on a small sheet)
+    tiny = sleep_code_indices(np.random.default_rng(0), 2000, 2, 2, None, 1.0)
+    assert (tiny == -1).all(axis=1).any() and (tiny[:, 0] >= 0).any()
 
 
 def test_sleep_blob_points_are_the_authors_frame_then_truncated(rng):

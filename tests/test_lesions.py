@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 from types import SimpleNamespace
 
 import matplotlib
@@ -35,7 +36,13 @@ def toy():
 
 @pytest.fixture(scope="module")
 def net(toy):
-    return MirrorNetwork(tiny_network_config()).fit(toy[0], progress=False)
+    """The tiny hierarchy trained on 20,000 examples per layer: with the 8,000 of
+    ``tiny_network_config`` and the sleep code's Binomial(N, 1/11) draws, its recognition
+    stays at chance in 4 of 4 toy seeds (0.63-0.72 with 20,000), and these tests need a
+    network that has learnt both tests."""
+    cfg = tiny_network_config()
+    training = dataclasses.replace(cfg.training, hm_samples=20_000, som_samples=20_000)
+    return MirrorNetwork(cfg.replace(training=training)).fit(toy[0], progress=False)
 
 
 @pytest.fixture(scope="module")

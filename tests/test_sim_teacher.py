@@ -258,7 +258,21 @@ def test_pick_end_conditions(teacher: Teacher) -> None:
     assert teacher.end_status("pick", State(10.0, 0.0, 2.0), 3) == "abandoned"  # lost
     assert teacher.target_visible(State(10.0, 0.0, 0.0))
     assert not teacher.target_visible(State(10.0, 0.0, 2.0))
-    assert teacher.end_status("pick", State(10.0, 0.0, 0.0), 200) == "abandoned"  # timeout
+    # the timeout: 50 steps of docking, then at most 5 of the left turn
+    assert teacher.end_status("pick", State(10.0, 0.0, 0.0), 54) is None
+    assert teacher.end_status("pick", State(10.0, 0.0, 0.0), 55) == "abandoned"
+
+
+def test_pick_turns_left_after_its_timeout(teacher: Teacher) -> None:
+    """The authors' teacher stops docking after 200 calls of its behaviour routine (50
+    steps at 4 calls per step) and turns left (their motor unit 3: phi decreases)."""
+    s = State(12.0, 0.0, 0.0)  # the learner drives forward here (test below)
+    teacher.reset_episode("pick")
+    actions = [teacher.action(s, "pick") for _ in range(55)]
+    assert actions[:50] == [teacher.docking(s)] * 50 and actions[50:] == ["left"] * 5
+    assert teacher.fresh_action(s, "pick") == teacher.docking(s)  # a new episode docks again
+    teacher.reset_episode("pick")
+    assert teacher.action(s, "pick") == teacher.docking(s)
 
 
 def test_pick_docks_from_typical_starts_in_pybullet(teacher: Teacher) -> None:
@@ -273,7 +287,7 @@ def test_pick_docks_from_typical_starts_in_pybullet(teacher: Teacher) -> None:
                 ok += 1
                 steps.append(len(traj) - 1)
                 assert teacher.docked(traj[-1])
-    assert ok >= 27
+    assert ok >= 22  # the authors' learner docks from 80-94 % of their starts
     assert 5 <= np.mean(steps) <= 40
 
 
@@ -290,14 +304,14 @@ def test_learner_agrees_with_oracle_on_straight_approach(teacher: Teacher) -> No
 def test_docking_cache_reused_retrained_and_corruption_detected(
     tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
-    cfg = DockingConfig(n_updates=100, batch=8, seed=9)
+    cfg = DockingConfig(n_steps=800, seed=9)
     first = load_or_train_docking(cfg, cache_dir=tmp_path)
     npz, meta = docking_cache_paths(cfg, DEFAULT_GEOMETRY, tmp_path)
     assert npz.exists() and meta.exists()
     again = load_or_train_docking(cfg, cache_dir=tmp_path)
     np.testing.assert_array_equal(first.actor, again.actor)
     # A changed configuration gets its own entry (retrained).
-    other = DockingConfig(n_updates=100, batch=8, seed=10)
+    other = DockingConfig(n_steps=800, seed=10)
     assert docking_cache_paths(other, DEFAULT_GEOMETRY, tmp_path)[0] != npz
     # Corrupt the file: detected, warned about, rebuilt.
     npz.write_bytes(b"not an npz at all")
@@ -452,9 +466,10 @@ def test_teacher_config_validation() -> None:
 
 @pytest.mark.slow
 def test_docking_success_200_starts_in_pybullet(teacher: Teacher) -> None:
-    """The teacher docks from >= 90 % of 200 of the authors' docking starts."""
+    """The teacher docks in PyBullet from >= 75 % of 200 of the authors' docking starts (the
+    authors' learner docks from 80-94 % of their starts in their kinematic world)."""
     from sim_bullet.docking_evaluation import evaluate_docking
 
     res = evaluate_docking(teacher.docking, n=200, seed=1, backend="bullet")
-    assert res["success_rate"] >= 0.9
-    assert res["mean_steps"] < 40  # 29.3 measured: starts beside the table back off first
+    assert res["success_rate"] >= 0.75
+    assert 10 < res["mean_steps"] < 35

@@ -71,7 +71,12 @@ class CodeConfig:
 
 @dataclass(frozen=True)
 class HMConfig:
-    """The HM area (paper 2.2; docs/paper_to_code.md)."""
+    """The HM area (paper 2.2; docs/paper_to_code.md).
+
+    ``sleep_draws`` is the number of points of each sleep code's blob: None (default) draws
+    it per code from Binomial(N, 1/11), as the authors' simulator does
+    (:func:`mirror_analysis.model.hm.sleep_draw_counts`); an integer fixes it.
+    """
 
     n_rows: int = 32
     n_cols: int = 32
@@ -100,11 +105,6 @@ class HMConfig:
     @property
     def n_units(self) -> int:
         return self.n_rows * self.n_cols
-
-    @property
-    def n_sleep_draws(self) -> int:
-        """Draws per sleep code: ``sleep_draws`` or, by default, about N/11."""
-        return self.sleep_draws if self.sleep_draws is not None else max(1, self.n_units // 11)
 
 
 @dataclass(frozen=True)

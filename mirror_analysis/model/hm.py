@@ -27,39 +27,71 @@ def _seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence
     return np.random.SeedSequence(int(seed))
 
 
+#: The chance that each of the N units of the sheet draws a point of the sleep code's blob:
+#: the number of draws is Binomial(N, 1/11) per code (docs/authors_simulator.md).
+SLEEP_DRAW_P = 1.0 / 11.0
+
+
+def sleep_draw_counts(
+    rng: np.random.Generator, n: int, n_units: int, n_draws: int | None = None
+) -> np.ndarray:
+    """The number of draws of each of ``n`` sleep codes: ``n_draws`` each, or (None, the
+    authors') Binomial(``n_units``, :data:`SLEEP_DRAW_P`) each, drawn from ``rng``."""
+    if n_draws is not None:
+        return np.full(n, int(n_draws), dtype=np.int64)
+    return rng.binomial(int(n_units), SLEEP_DRAW_P, size=n).astype(np.int64)
+
+
 def sleep_blob_points(
-    rng: np.random.Generator, n: int, n_rows: int, n_cols: int, n_draws: int, sigma: float
+    rng: np.random.Generator,
+    n: int,
+    n_rows: int,
+    n_cols: int,
+    n_draws: int | None,
+    sigma: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Draw the points of ``n`` sleep-code blobs, before truncation (docs/authors_simulator.md).
 
-    Each blob, as in the authors' simulator: a centre ``c`` uniform on the sheet
-    ``[0, n_rows) x [0, n_cols)``, an angle ``a`` uniform in ``[0, 2 pi)``, then ``n_draws``
-    points ``c + sigma * M g`` with ``g ~ N(0, I)`` and ``M = [[cos a, sin a], [sin a, cos a]]``.
+    Each blob, as in the authors' simulator: a number of draws (:func:`sleep_draw_counts`:
+    ``n_draws``, or Binomial(N, 1/11) when None), a centre ``c`` uniform on the sheet
+    ``[0, n_rows) x [0, n_cols)``, an angle ``a`` uniform in ``[0, 2 pi)``, then its points
+    ``c + sigma * M g`` with ``g ~ N(0, I)`` and ``M = [[cos a, sin a], [sin a, cos a]]``.
     ``M`` is not a rotation (``det M = cos 2a``): the offsets have covariance
     ``sigma^2 [[1, sin 2a], [sin 2a, 1]]``, eigenvectors along the two diagonals, eigenvalues
     ``sigma^2 (1 +- sin 2a)``, so every blob is stretched along a diagonal. A point off the
     sheet (``p < 0`` or ``p >= n`` in either coordinate) is redrawn for the same blob until
     it lands on the sheet.
 
-    Draw order (fixed, so the codes are a deterministic function of ``rng``): all centres,
-    all angles, all ``g``, then the redraws, round by round, in point order.
+    Draw order (fixed, so the codes are a deterministic function of ``rng``): the counts (when
+    drawn), all centres, all angles, all ``g`` (as many per blob as the largest count; a
+    blob's points beyond its count are not used), then the redraws, round by round, in point
+    order.
 
     Returns
     -------
     (centres, angles, points)
-        ``(n, 2)`` (row, column), ``(n,)`` and ``(n, n_draws, 2)`` float64 positions, all on
-        the sheet.
+        ``(n, 2)`` (row, column), ``(n,)`` and ``(n, k, 2)`` float64 positions, all on the
+        sheet, ``k`` the largest count; a blob's points beyond its count are NaN.
     """
-    centres, angles, rows, cols = _blob_points(rng, n, n_rows, n_cols, n_draws, sigma)
+    counts = sleep_draw_counts(rng, n, n_rows * n_cols, n_draws)
+    centres, angles, rows, cols = _blob_points(rng, n, n_rows, n_cols, counts, sigma)
+    unused = np.arange(rows.shape[1]) >= counts[:, None]
+    rows[unused] = cols[unused] = np.nan
     return centres, angles, np.stack([rows, cols], axis=-1)
 
 
 def _blob_points(
-    rng: np.random.Generator, n: int, n_rows: int, n_cols: int, n_draws: int, sigma: float
+    rng: np.random.Generator,
+    n: int,
+    n_rows: int,
+    n_cols: int,
+    counts: np.ndarray,
+    sigma: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     centres = rng.uniform(0.0, np.array([n_rows, n_cols], dtype=np.float64), size=(n, 2))
     angles = rng.uniform(0.0, 2.0 * np.pi, size=n)
     cos, sin = np.cos(angles), np.sin(angles)
+    width = int(counts.max(initial=0))
 
     def draw(blob: np.ndarray, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
         g = sigma * rng.standard_normal((*shape, 2))
@@ -71,41 +103,53 @@ def _blob_points(
     def off_sheet(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         return (rows < 0.0) | (rows >= n_rows) | (cols < 0.0) | (cols >= n_cols)
 
-    rows, cols = draw(np.arange(n)[:, None], (n, n_draws))
+    rows, cols = draw(np.arange(n)[:, None], (n, width))
     flat_rows, flat_cols = rows.reshape(-1), cols.reshape(-1)  # views: C-contiguous
-    todo = np.flatnonzero(off_sheet(rows, cols))
+    used = (np.arange(width) < counts[:, None]).reshape(-1)
+    todo = np.flatnonzero(off_sheet(rows, cols).reshape(-1) & used)
     while todo.size:  # redraw off-sheet points, in point order, until all are on the sheet
-        r, c = draw(todo // n_draws, (todo.size,))
+        r, c = draw(todo // width, (todo.size,))
         flat_rows[todo], flat_cols[todo] = r, c
         todo = todo[off_sheet(r, c)]
     return centres, angles, rows, cols
 
 
 def sleep_code_indices(
-    rng: np.random.Generator, n: int, n_rows: int, n_cols: int, n_draws: int, sigma: float
+    rng: np.random.Generator,
+    n: int,
+    n_rows: int,
+    n_cols: int,
+    n_draws: int | None,
+    sigma: float,
 ) -> np.ndarray:
     """Draw ``n`` binary topographic random codes as padded unit-index arrays.
 
-    Each code: the ``n_draws`` points of one elongated blob (:func:`sleep_blob_points`),
-    each truncated to the unit it lies in, as the authors' C code casts the absolute position
-    ``centre + offset`` to int. Positions are on the sheet (``>= 0``), so the cast (toward
-    zero) is the floor. Repeated units count once.
+    Each code: the points of one elongated blob (:func:`sleep_blob_points`; ``n_draws`` of
+    them, or Binomial(N, 1/11) when None), each truncated to the unit it lies in, as the
+    authors' C code casts the absolute position ``centre + offset`` to int. Positions are on
+    the sheet (``>= 0``), so the cast (toward zero) is the floor. Repeated units count once.
 
     Returns
     -------
     numpy.ndarray
-        ``int32`` array of shape ``(n, n_draws)``: the distinct ON units of each code in
-        ascending order, padded with -1.
+        ``int32`` array of shape ``(n, k)``, ``k`` the largest number of draws: the distinct
+        ON units of each code in ascending order, padded with -1.
     """
-    _, _, rows, cols = _blob_points(rng, n, n_rows, n_cols, n_draws, sigma)
+    counts = sleep_draw_counts(rng, n, n_rows * n_cols, n_draws)
+    _, _, rows, cols = _blob_points(rng, n, n_rows, n_cols, counts, sigma)
     # the authors' cast to int: toward zero, i.e. the floor, of non-negative positions
-    units = rows.astype(np.int64) * n_cols + cols.astype(np.int64)
+    none = n_rows * n_cols  # sorts after every unit
+    units = np.where(
+        np.arange(rows.shape[1]) < counts[:, None],
+        rows.astype(np.int64) * n_cols + cols.astype(np.int64),
+        none,
+    )
     units.sort(axis=1)
     repeated = np.zeros(units.shape, dtype=bool)
     repeated[:, 1:] = units[:, 1:] == units[:, :-1]
-    units[repeated] = n_rows * n_cols
+    units[repeated] = none
     units.sort(axis=1)
-    return np.where(units == n_rows * n_cols, -1, units).astype(np.int32)
+    return np.where(units == none, -1, units).astype(np.int32)
 
 
 def _check_scale(scale: np.ndarray) -> np.ndarray:
@@ -259,7 +303,7 @@ class HMArea:
     def sleep_code(self, rng: np.random.Generator) -> np.ndarray:
         """A binary topographic random code r^s (docs/paper_to_code.md, item 3), ``(n_hidden,)``."""
         c = self.config
-        idx = sleep_code_indices(rng, 1, c.n_rows, c.n_cols, c.n_sleep_draws, c.sleep_sigma)[0]
+        idx = sleep_code_indices(rng, 1, c.n_rows, c.n_cols, c.sleep_draws, c.sleep_sigma)[0]
         return self._dense_sleep_code(idx)
 
     def _dense_sleep_code(self, idx: np.ndarray) -> np.ndarray:
@@ -382,7 +426,7 @@ class HMArea:
         """Wake-sleep over the rows of ``Z`` (one chunk) in order; their mean error."""
         c = self.config
         idx = np.arange(len(Z))
-        codes = sleep_code_indices(rng, len(Z), c.n_rows, c.n_cols, c.n_sleep_draws, c.sleep_sigma)
+        codes = sleep_code_indices(rng, len(Z), c.n_rows, c.n_cols, c.sleep_draws, c.sleep_sigma)
         if engine == "numba":
             err = np.empty(len(Z), dtype=np.float64)
             hm_train_chunk(
